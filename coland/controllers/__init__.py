@@ -1,0 +1,1 @@
+"""Control side of coland: pure numpy controllers, batched over agents (no jsbsim here)."""

@@ -1,0 +1,1 @@
+"""Simulation side of coland: scenarios, FDM wrapper, lockstep fleet, telemetry, metrics, CLI."""
