@@ -1,0 +1,346 @@
+"""Telemetry schema, in-memory sink and CSV file format.
+
+The telemetry table is the one record of a run: metrics, replays and plots are computed from it,
+never from the live simulation. One row is one agent at one tick. Columns start
+``tick,time_s,agent``, units are in the column names, and the canonical order is :data:`COLUMNS`
+with any extra float columns (e.g. fuzzy-controller signals) inserted before ``status``.
+
+Files are plain CSV (header line, ``\\n`` line endings, UTF-8). Floats are written in their
+shortest round-trip representation, so :func:`read_telemetry` restores every float64 bit for bit,
+including ``NaN``, ``inf`` and ``-0.0``; the same frame always gives the same bytes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+COLUMNS: tuple[str, ...] = (
+    "tick",
+    "time_s",
+    "agent",
+    "x_m",
+    "y_m",
+    "h_m",
+    "speed_mps",
+    "alpha_deg",
+    "gamma_deg",
+    "theta_deg",
+    "phi_deg",
+    "psi_deg",
+    "q_degps",
+    "hdot_mps",
+    "nz_g",
+    "elevator_deg",
+    "tvc_deg",
+    "throttle",
+    "thrust_n",
+    "h_ref_m",
+    "hdot_ref_mps",
+    "wow",
+    "J1_cum",
+    "J2_cum",
+    "status",
+)
+"""Core columns in file order; extra float columns go between ``J2_cum`` and ``status``."""
+
+UNITS: dict[str, str] = {
+    "tick": "integer tick count since the start of the run; time_s = tick * dt [-]",
+    "time_s": "simulation time [s]",
+    "agent": "agent id [-]",
+    "x_m": "along-track position of the CG from the start point [m]",
+    "y_m": "cross-track position of the CG from the start point [m]",
+    "h_m": "height of the CG above the ground [m]",
+    "speed_mps": "true airspeed [m/s]",
+    "alpha_deg": "angle of attack [deg]",
+    "gamma_deg": "flight-path angle, positive climbing [deg]",
+    "theta_deg": "pitch angle [deg]",
+    "phi_deg": "roll angle [deg]",
+    "psi_deg": "heading angle [deg]",
+    "q_degps": "pitch rate [deg/s]",
+    "hdot_mps": "vertical speed, positive up [m/s]",
+    "nz_g": "load factor [g]",
+    "elevator_deg": "elevator deflection [deg]",
+    "tvc_deg": "thrust-vectoring nozzle angle [deg]",
+    "throttle": "throttle command, 0..1 [-]",
+    "thrust_n": "engine thrust [N]",
+    "h_ref_m": "height reference from coordination [m]",
+    "hdot_ref_mps": "vertical-speed reference from coordination, positive up [m/s]",
+    "wow": "main gear weight-on-wheels, 0/1 [-]",
+    "J1_cum": "cumulative integral of (elevator - elevator_trim)^2 dt [deg^2 s]",
+    "J2_cum": "cumulative integral of (tvc - tvc_trim)^2 dt [deg^2 s]",
+    "status": "'flying' while flying; the agent's last row holds its termination reason [-]",
+}
+"""Short description and unit of every core column (for documentation)."""
+
+INT_COLUMNS: tuple[str, ...] = ("tick", "wow")
+STR_COLUMNS: tuple[str, ...] = ("agent", "status")
+_NOT_IN_VALUES: frozenset[str] = frozenset(("tick", "time_s", "agent", "status"))
+_NA_TOKENS: list[str] = ["NaN", "nan", ""]
+_STR_DTYPE = "str"  # the default string dtype of the installed pandas
+# pandas >= 3 parses floats exactly by default (and deprecates float_precision); pandas 2 needs
+# the "round_trip" parser, its default "high" parser can be off by one ulp.
+_READ_KWARGS: dict[str, str] = (
+    {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}
+)
+
+
+class TelemetryError(ValueError):
+    """A telemetry file or table does not follow the schema."""
+
+
+def canonical_columns(extra_columns: Sequence[str] = ()) -> tuple[str, ...]:
+    """Return the column order for a table with the given extra float columns.
+
+    Args:
+        extra_columns: Names of extra float columns, in the order they should appear.
+
+    Returns:
+        Core columns up to ``J2_cum``, then ``extra_columns``, then ``status``.
+
+    Raises:
+        ValueError: If an extra column repeats or clashes with a core column.
+    """
+    extras = tuple(extra_columns)
+    clashes = sorted(set(extras) & set(COLUMNS))
+    if clashes:
+        raise ValueError(f"extra columns clash with core telemetry columns: {clashes}")
+    if len(set(extras)) != len(extras):
+        dupes = sorted({c for c in extras if extras.count(c) > 1})
+        raise ValueError(f"extra columns are repeated: {dupes}")
+    return COLUMNS[:-1] + extras + COLUMNS[-1:]
+
+
+class TelemetryLog:
+    """Append-only, in-memory telemetry sink for one run.
+
+    The simulation loop calls :meth:`append` once per tick with arrays for the agents logged at
+    that tick. Appending only validates and copies the arrays (so later writes to the caller's
+    buffers cannot change the log); the table is assembled once by :meth:`to_frame`.
+
+    Args:
+        agent_ids: Id of every agent; ``append`` refers to agents by index into this list.
+        extra_columns: Extra float columns, placed after ``J2_cum`` and before ``status``.
+
+    Raises:
+        ValueError: If agent ids are not unique non-empty strings or extra columns clash.
+    """
+
+    def __init__(self, agent_ids: Sequence[str], extra_columns: Sequence[str] = ()) -> None:
+        ids = tuple(agent_ids)
+        if not all(isinstance(a, str) and a for a in ids):
+            raise ValueError(f"agent ids must be non-empty strings, got {ids!r}")
+        if len(set(ids)) != len(ids):
+            raise ValueError(f"agent ids must be unique, got {ids!r}")
+        self._agent_ids = np.array(ids, dtype=object)
+        self._columns = canonical_columns(extra_columns)
+        self._value_columns = tuple(c for c in self._columns if c not in _NOT_IN_VALUES)
+        self._value_set = frozenset(self._value_columns)
+        self._ticks: list[np.ndarray] = []
+        self._times: list[np.ndarray] = []
+        self._agents: list[np.ndarray] = []
+        self._status: list[np.ndarray] = []
+        self._values: dict[str, list[np.ndarray]] = {c: [] for c in self._value_columns}
+        self._rows = 0
+
+    @property
+    def agent_ids(self) -> tuple[str, ...]:
+        """Agent ids, in the order used by the ``agents`` indices of :meth:`append`."""
+        return tuple(self._agent_ids)
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Columns of :meth:`to_frame`, in order."""
+        return self._columns
+
+    def __len__(self) -> int:
+        """Number of rows logged so far."""
+        return self._rows
+
+    def append(
+        self,
+        tick: int,
+        time_s: float,
+        agents: np.ndarray,
+        values: Mapping[str, np.ndarray],
+        status: Sequence[str],
+    ) -> None:
+        """Log one tick for the given agents.
+
+        Args:
+            tick: Integer tick of this row block.
+            time_s: Simulation time of the tick [s].
+            agents: 1-D integer indices into ``agent_ids`` of the agents logged at this tick.
+            values: Every column except ``tick``, ``time_s``, ``agent`` and ``status``, each a
+                1-D array aligned with ``agents``.
+            status: One status string per logged agent.
+
+        Raises:
+            ValueError: On missing or unknown keys in ``values``, misaligned lengths, agent
+                indices out of range or non-integral values in an integer column.
+        """
+        idx = np.asarray(agents)
+        if idx.ndim != 1 or not (np.issubdtype(idx.dtype, np.integer) or idx.size == 0):
+            raise ValueError(f"agents must be a 1-D integer array, got {idx.dtype} {idx.shape}")
+        n = idx.size
+        if n and (idx.min() < 0 or idx.max() >= len(self._agent_ids)):
+            raise ValueError(
+                f"agent indices must lie in [0, {len(self._agent_ids)}), got {idx.tolist()}"
+            )
+        keys = set(values)
+        if keys != self._value_set:
+            missing = [c for c in self._value_columns if c not in keys]
+            extra = sorted(keys - self._value_set)
+            raise ValueError(f"telemetry values: missing columns {missing}, unknown {extra}")
+        stat = np.array(status, dtype=object)
+        if stat.shape != (n,) or not all(isinstance(s, str) for s in stat):
+            raise ValueError(f"status must be {n} strings, got {list(status)!r}")
+        for name in self._value_columns:
+            arr = np.asarray(values[name])
+            if arr.shape != (n,):
+                raise ValueError(
+                    f"telemetry column {name!r}: expected shape ({n},), got {arr.shape}"
+                )
+            if name in INT_COLUMNS:
+                arr = _as_int64(arr, name)
+            else:
+                arr = arr.astype(np.float64)  # astype copies: the log never aliases the caller
+            self._values[name].append(arr)
+        self._ticks.append(np.full(n, int(tick), dtype=np.int64))
+        self._times.append(np.full(n, float(time_s), dtype=np.float64))
+        self._agents.append(idx.astype(np.int64))
+        self._status.append(stat)
+        self._rows += n
+
+    def to_frame(self) -> pd.DataFrame:
+        """Assemble the log into a table.
+
+        Returns:
+            One row per logged agent-tick in append order, columns in :attr:`columns` order;
+            ``tick``/``wow`` int64, ``agent``/``status`` strings, everything else float64.
+        """
+        data: dict[str, object] = {}
+        for name in self._columns:
+            if name == "tick":
+                data[name] = _concat(self._ticks, np.int64)
+            elif name == "time_s":
+                data[name] = _concat(self._times, np.float64)
+            elif name == "agent":
+                codes = _concat(self._agents, np.int64)
+                data[name] = pd.Series(self._agent_ids[codes], dtype=_STR_DTYPE)
+            elif name == "status":
+                data[name] = pd.Series(_concat(self._status, object), dtype=_STR_DTYPE)
+            else:
+                dtype = np.int64 if name in INT_COLUMNS else np.float64
+                data[name] = _concat(self._values[name], dtype)
+        return pd.DataFrame(data, columns=list(self._columns))
+
+
+def write_csv(df: pd.DataFrame, path: Path) -> None:
+    """Write a telemetry table as CSV that :func:`read_telemetry` restores exactly.
+
+    Columns are written in canonical order (core columns, extra columns in the frame's order,
+    then ``status``). Floats use their shortest round-trip repr, ``NaN`` is written as ``NaN``,
+    lines end in ``\\n``; the output depends only on the frame, so equal frames give equal bytes.
+
+    Args:
+        df: Telemetry table with at least the :data:`COLUMNS`.
+        path: Destination file.
+
+    Raises:
+        TelemetryError: If columns are missing or an integer column holds non-integral values.
+    """
+    _check_columns(list(df.columns), str(path))
+    extras = [c for c in df.columns if c not in COLUMNS]
+    out = _coerce(df[list(canonical_columns(extras))], str(path))
+    out.to_csv(path, index=False, lineterminator="\n", na_rep="NaN", encoding="utf-8")
+
+
+def read_telemetry(path: Path) -> pd.DataFrame:
+    """Read a telemetry CSV written by :func:`write_csv`, validating the header.
+
+    Args:
+        path: Telemetry CSV file.
+
+    Returns:
+        The table with columns in file order and dtypes restored (``tick``/``wow`` int64,
+        ``agent``/``status`` strings, every other column float64).
+
+    Raises:
+        TelemetryError: If the file is empty, the header lacks required columns or repeats a
+            column, or a value cannot be parsed with its column's type.
+    """
+    source = str(path)
+    try:
+        header = pd.read_csv(path, header=None, nrows=1, dtype=str, keep_default_na=False)
+    except pd.errors.EmptyDataError:
+        raise TelemetryError(f"{source}: empty file, expected a header line") from None
+    names = [str(c) for c in header.iloc[0].tolist()]
+    _check_columns(names, source)
+    floats = [c for c in names if c not in INT_COLUMNS and c not in STR_COLUMNS]
+    try:
+        df = pd.read_csv(
+            path,
+            dtype={
+                **{c: np.float64 for c in floats},
+                **{c: str for c in (*INT_COLUMNS, *STR_COLUMNS)},
+            },
+            keep_default_na=False,
+            na_values={c: _NA_TOKENS for c in floats},
+            encoding="utf-8",
+            **_READ_KWARGS,
+        )
+    except ValueError as exc:
+        raise TelemetryError(f"{source}: cannot parse telemetry: {exc}") from exc
+    return _coerce(df, source)
+
+
+def _check_columns(names: list[str], source: str) -> None:
+    """Raise TelemetryError naming ``source`` if core columns are missing or names repeat."""
+    missing = [c for c in COLUMNS if c not in names]
+    if missing:
+        raise TelemetryError(f"{source}: missing telemetry columns {missing}")
+    dupes = sorted({c for c in names if names.count(c) > 1})
+    if dupes:
+        raise TelemetryError(f"{source}: repeated telemetry columns {dupes}")
+
+
+def _coerce(df: pd.DataFrame, source: str) -> pd.DataFrame:
+    """Return a copy of ``df`` with schema dtypes, raising TelemetryError naming ``source``."""
+    out = {}
+    for name in df.columns:
+        col = df[name]
+        if name in STR_COLUMNS:
+            if col.isna().any():
+                raise TelemetryError(f"{source}: column {name!r} has missing values")
+            out[name] = col.astype(_STR_DTYPE)
+        else:
+            try:
+                if name in INT_COLUMNS:
+                    values = _as_int64(pd.to_numeric(col).to_numpy(), name)
+                else:
+                    values = col.to_numpy(dtype=np.float64)
+            except (ValueError, TypeError) as exc:
+                raise TelemetryError(f"{source}: column {name!r}: {exc}") from exc
+            out[name] = pd.Series(values, index=df.index)
+    return pd.DataFrame(out, index=df.index, columns=df.columns)
+
+
+def _as_int64(arr: np.ndarray, name: str) -> np.ndarray:
+    """Convert to int64, refusing values that are not exact integers."""
+    if np.issubdtype(arr.dtype, np.integer) or arr.dtype == np.bool_:
+        return arr.astype(np.int64)
+    as_float = arr.astype(np.float64)
+    if not np.all(np.isfinite(as_float)) or np.any(as_float != np.round(as_float)):
+        raise ValueError(f"integer column {name!r} holds non-integral values")
+    return as_float.astype(np.int64)
+
+
+def _concat(chunks: list[np.ndarray], dtype: type) -> np.ndarray:
+    """Concatenate chunks (an empty list gives an empty array of ``dtype``)."""
+    if not chunks:
+        return np.empty(0, dtype=dtype)
+    return np.concatenate(chunks).astype(dtype, copy=False)
