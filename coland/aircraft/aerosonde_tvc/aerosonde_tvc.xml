@@ -117,6 +117,8 @@
   <flight_control name="aerosonde_tvc FCS">
     <property value="0.0">fcs/tvc-cmd-norm</property>
     <property value="0.0">fcs/tvc-trim-cmd-norm</property>
+    <property value="0.0">fcs/elevator-trim-rad</property>
+    <property value="0.0">fcs/tvc-trim-rad</property>
 
     <channel name="Pitch">
       <summer name="fcs/pitch-trim-sum">
@@ -126,13 +128,13 @@
       </summer>
       <aerosurface_scale name="fcs/elevator-cmd-rad">
         <input>fcs/pitch-trim-sum</input>
-        <range> <min> -0.34906585 </min> <max> 0.34906585 </max> </range>
+        <range> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </range>
       </aerosurface_scale>
       <actuator name="fcs/elevator-servo">
         <input>fcs/elevator-cmd-rad</input>
         <lag> 30 </lag>
         <rate_limit> 2.0943951 </rate_limit>
-        <clipto> <min> -0.34906585 </min> <max> 0.34906585 </max> </clipto>
+        <clipto> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </clipto>
         <output>fcs/elevator-pos-rad</output>
       </actuator>
     </channel>
@@ -140,13 +142,13 @@
     <channel name="Roll">
       <aerosurface_scale name="fcs/aileron-cmd-rad">
         <input>fcs/aileron-cmd-norm</input>
-        <range> <min> -0.34906585 </min> <max> 0.34906585 </max> </range>
+        <range> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </range>
       </aerosurface_scale>
       <actuator name="fcs/aileron-servo">
         <input>fcs/aileron-cmd-rad</input>
         <lag> 30 </lag>
         <rate_limit> 2.0943951 </rate_limit>
-        <clipto> <min> -0.34906585 </min> <max> 0.34906585 </max> </clipto>
+        <clipto> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </clipto>
         <output>fcs/left-aileron-pos-rad</output>
       </actuator>
       <pure_gain name="fcs/right-aileron-mirror">
@@ -159,13 +161,13 @@
     <channel name="Yaw">
       <aerosurface_scale name="fcs/rudder-cmd-rad">
         <input>fcs/rudder-cmd-norm</input>
-        <range> <min> -0.34906585 </min> <max> 0.34906585 </max> </range>
+        <range> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </range>
       </aerosurface_scale>
       <actuator name="fcs/rudder-servo">
         <input>fcs/rudder-cmd-rad</input>
         <lag> 30 </lag>
         <rate_limit> 2.0943951 </rate_limit>
-        <clipto> <min> -0.34906585 </min> <max> 0.34906585 </max> </clipto>
+        <clipto> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </clipto>
         <output>fcs/rudder-pos-rad</output>
       </actuator>
     </channel>
@@ -178,16 +180,48 @@
       </summer>
       <aerosurface_scale name="fcs/tvc-cmd-rad">
         <input>fcs/tvc-trim-sum</input>
-        <range> <min> -0.34906585 </min> <max> 0.34906585 </max> </range>
+        <range> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </range>
       </aerosurface_scale>
       <actuator name="fcs/tvc-servo">
         <input>fcs/tvc-cmd-rad</input>
         <lag> 30 </lag>
         <rate_limit> 2.0943951 </rate_limit>
-        <clipto> <min> -0.34906585 </min> <max> 0.34906585 </max> </clipto>
+        <clipto> <min> -0.3490658503988659 </min> <max> 0.3490658503988659 </max> </clipto>
         <output>fcs/tvc-pos-rad</output>
         <output>propulsion/engine[0]/pitch-angle-rad</output>
       </actuator>
+    </channel>
+    <!-- Harness support, computed at the full FDM rate in C++ so Python need not read every tick:
+         control effort J1 = integral (de - de_trim)^2 dt and J2 = integral (dT - dT_trim)^2 dt
+         [rad^2 s] (trapezoidal, JSBSim integrator), and one "any contact" flag (sum of the
+         WOW flags of every gear and structure contact). The harness writes the *-trim-rad
+         properties at reset. -->
+    <channel name="Effort">
+      <fcs_function name="fcs/elevator-dev-sq">
+        <function>
+          <pow> <difference> <property>fcs/elevator-pos-rad</property> <property>fcs/elevator-trim-rad</property> </difference> <value>2</value> </pow>
+        </function>
+      </fcs_function>
+      <integrator name="fcs/J1-rad2s">
+        <input>fcs/elevator-dev-sq</input>
+        <c1> 1.0 </c1>
+      </integrator>
+      <fcs_function name="fcs/tvc-dev-sq">
+        <function>
+          <pow> <difference> <property>fcs/tvc-pos-rad</property> <property>fcs/tvc-trim-rad</property> </difference> <value>2</value> </pow>
+        </function>
+      </fcs_function>
+      <integrator name="fcs/J2-rad2s">
+        <input>fcs/tvc-dev-sq</input>
+        <c1> 1.0 </c1>
+      </integrator>
+      <summer name="fcs/contact-any">
+        <input>gear/unit[0]/WOW</input>
+        <input>gear/unit[1]/WOW</input>
+        <input>gear/unit[2]/WOW</input>
+        <input>contact/unit[3]/WOW</input>
+        <input>contact/unit[4]/WOW</input>
+      </summer>
     </channel>
   </flight_control>
 

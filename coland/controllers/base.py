@@ -1,0 +1,43 @@
+"""What every controller of the stack looks like, and the actuator limits.
+
+A controller is stepped at its own rate (a divisor of the base rate, checked by the harness)
+with the batched state ``X`` and reference ``R`` of all agents, and writes the command columns it
+owns into ``U`` in place. ``reset`` is given the number of agents and their trim commands.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from . import signals as sig
+
+SURFACE_LIMIT_RAD = math.radians(20.0)  # elevator and TVC: the paper's Table 2 (±20°)
+#: lower and upper bound of every command column (layout ``signals.CMD``)
+CMD_LOWER = np.array([-SURFACE_LIMIT_RAD, -SURFACE_LIMIT_RAD, 0.0, -SURFACE_LIMIT_RAD,
+                      -SURFACE_LIMIT_RAD])
+CMD_UPPER = -CMD_LOWER
+CMD_UPPER[sig.THROTTLE] = 1.0
+
+
+class Controller(Protocol):
+    """A batched controller: owns some columns of the command matrix."""
+
+    def reset(self, trim: np.ndarray) -> None:
+        """Start a run; ``trim`` is the (n_agents × len(CMD)) trim command matrix."""
+
+    def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
+        """Write this controller's command columns of ``U`` from state ``X``, reference ``R``."""
+
+
+def clip_commands(U: np.ndarray) -> np.ndarray:
+    """Saturate a command matrix at the actuator limits (in place; returns ``U``)."""
+    np.clip(U, CMD_LOWER, CMD_UPPER, out=U)
+    return U
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles [rad] to [−π, π)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi

@@ -1,0 +1,41 @@
+"""Descent reference of the foundation: each agent holds the straight glide slope from its IC.
+
+h_ref(x) = max(h0 + tan γ · (x − x0), 0), ḣ_ref = V_ref sin γ while h_ref > 0; γ_ref = γ;
+the lane (y_ref) and heading (ψ_ref) are the agent's initial ones. No coordination and no flare:
+that is the next layer (the paper's eqs. 11–12).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import signals as sig
+
+
+class GlideSlope:
+    """Per-agent straight glide-slope reference, batched over agents."""
+
+    def __init__(self, gamma_deg: float, speed_mps: float) -> None:
+        self.gamma = math.radians(gamma_deg)
+        self.speed = speed_mps
+
+    def reset(self, X0: np.ndarray) -> None:
+        """Anchor each agent's glide at its initial state ``X0`` (one row per agent)."""
+        self._h0 = X0[:, sig.H].copy()
+        self._x0 = X0[:, sig.X_].copy()
+        self._R = np.zeros((len(X0), len(sig.REF)))
+        self._R[:, sig.GAMMA_REF] = self.gamma
+        self._R[:, sig.SPEED_REF] = self.speed
+        self._R[:, sig.Y_REF] = X0[:, sig.Y_]
+        self._R[:, sig.PSI_REF] = X0[:, sig.PSI]
+
+    def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:
+        """Reference matrix (layout ``signals.REF``) for the current state."""
+        R = self._R
+        h_ref = self._h0 + math.tan(self.gamma) * (X[:, sig.X_] - self._x0)
+        np.maximum(h_ref, 0.0, out=h_ref)
+        R[:, sig.H_REF] = h_ref
+        R[:, sig.HDOT_REF] = np.where(h_ref > 0.0, self.speed * math.sin(self.gamma), 0.0)
+        return R

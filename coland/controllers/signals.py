@@ -1,0 +1,22 @@
+"""Signal layouts shared by the controllers and the harness (controllers never import harness).
+
+Everything is batched over agents: a state matrix ``X`` has one row per agent and the columns of
+:data:`STATE`; a reference matrix ``R`` the columns of :data:`REF`; a command matrix ``U`` the
+columns of :data:`CMD`. SI units, angles in rad, deflections absolute (trim included).
+Sign conventions: elevator and TVC positive = nose-down moment; aileron positive = roll right;
+throttle 0..1.
+"""
+
+from __future__ import annotations
+
+STATE = (
+    "x_m", "y_m", "h_m", "speed_mps", "alpha_rad", "gamma_rad", "theta_rad", "phi_rad",
+    "psi_rad", "p_radps", "q_radps", "r_radps", "hdot_mps",
+)
+X_, Y_, H, V, ALPHA, GAMMA, THETA, PHI, PSI, P, Q, R_, HDOT = range(len(STATE))
+
+REF = ("h_ref_m", "hdot_ref_mps", "gamma_ref_rad", "speed_ref_mps", "y_ref_m", "psi_ref_rad")
+H_REF, HDOT_REF, GAMMA_REF, SPEED_REF, Y_REF, PSI_REF = range(len(REF))
+
+CMD = ("elevator_rad", "tvc_rad", "throttle", "aileron_rad", "rudder_rad")
+ELEVATOR, TVC, THROTTLE, AILERON, RUDDER = range(len(CMD))

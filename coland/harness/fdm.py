@@ -1,0 +1,190 @@
+"""One JSBSim FDM: load our aircraft, set the initial condition, read state, write commands, step.
+
+Determinism (measured on jsbsim 1.3.3, recorded here because the harness depends on it):
+
+* Writing the ``ic/*`` properties is path dependent: writing the same values into an IC that
+  already holds other values gives results that differ in the last bits. So an :class:`Aircraft`
+  writes an initial condition exactly once per FGFDMExec; asking for a different IC builds a
+  fresh FGFDMExec (≈2 ms), and the same IC again is only ``reset_to_initial_conditions``.
+* Trimming changes the IC, so trim points are computed on throw-away instances (:mod:`.trim`).
+* After a reset the FCS commands are zero and the servo lags start from zero. The harness writes
+  the trim commands, then runs ``run_ic()`` with JSBSim's trim status on, which makes every
+  actuator pass its input straight through, so a run starts with the surfaces at trim.
+
+With these rules a reused instance flies bit-identically to a fresh one.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("JSBSIM_DEBUG", "0")  # JSBSim reads it once, at import: no banner
+import jsbsim  # noqa: E402
+
+from ..controllers import signals as sig  # noqa: E402
+
+FT = 0.3048
+LBF = 4.4482216152605
+DEG = math.pi / 180.0
+SURFACE_LIMIT_RAD = 20.0 * DEG  # ±1 on a *-cmd-norm input is ±20° (aircraft FCS)
+
+AIRCRAFT_ROOT = Path(__file__).resolve().parent.parent  # holds aircraft/<name>/<name>.xml
+
+# What the harness reads. The control state (layout ``controllers.signals.STATE``) is read at
+# every controller tick; the extras only when a telemetry row or a contact needs them; the
+# contact flag (sum of all WOW flags, computed in the aircraft's FCS) at every tick.
+_READ_STATE = (
+    ("position/from-start-neu-n-ft", FT), ("position/from-start-neu-e-ft", FT),
+    ("position/h-agl-ft", FT), ("velocities/vt-fps", FT), ("aero/alpha-rad", 1.0),
+    ("flight-path/gamma-rad", 1.0), ("attitude/theta-rad", 1.0), ("attitude/phi-rad", 1.0),
+    ("attitude/psi-rad", 1.0), ("velocities/p-rad_sec", 1.0), ("velocities/q-rad_sec", 1.0),
+    ("velocities/r-rad_sec", 1.0), ("velocities/h-dot-fps", FT),
+)
+assert len(_READ_STATE) == len(sig.STATE)
+EXTRA = (
+    "nz_g", "elevator_rad", "tvc_rad", "throttle", "thrust_n", "wow_main", "wow_nose",
+    "strike_tail", "strike_nose", "J1_rad2s", "J2_rad2s",
+)
+E = {name: i for i, name in enumerate(EXTRA)}
+_READ_EXTRA = (
+    ("accelerations/Nz", 1.0), ("fcs/elevator-pos-rad", 1.0), ("fcs/tvc-pos-rad", 1.0),
+    ("fcs/throttle-pos-norm[0]", 1.0), ("propulsion/engine[0]/thrust-lbs", LBF),
+    ("gear/unit[1]/WOW", 1.0), ("gear/unit[0]/WOW", 1.0), ("contact/unit[3]/WOW", 1.0),
+    ("contact/unit[4]/WOW", 1.0), ("fcs/J1-rad2s", 1.0), ("fcs/J2-rad2s", 1.0),
+)
+assert len(_READ_EXTRA) == len(EXTRA)
+_SCALE_STATE = np.array([k for _, k in _READ_STATE])
+_SCALE_EXTRA = np.array([k for _, k in _READ_EXTRA])
+
+# Command vector (layout ``controllers.signals.CMD``, absolute, rad) → normalised FCS inputs.
+_WRITE = (
+    ("fcs/elevator-cmd-norm", 1.0 / SURFACE_LIMIT_RAD),
+    ("fcs/tvc-cmd-norm", 1.0 / SURFACE_LIMIT_RAD),
+    ("fcs/throttle-cmd-norm[0]", 1.0),
+    ("fcs/aileron-cmd-norm", 1.0 / SURFACE_LIMIT_RAD),
+    ("fcs/rudder-cmd-norm", 1.0 / SURFACE_LIMIT_RAD),
+)
+assert len(_WRITE) == len(sig.CMD)
+_GET = jsbsim.FGPropertyNode.get_double_value
+_SET = jsbsim.FGPropertyNode.set_double_value
+
+
+class AircraftNotFoundError(ValueError):
+    """The scenario names an aircraft that has no definition under ``coland/aircraft``."""
+
+
+def available_aircraft() -> list[str]:
+    """Names of the shipped aircraft definitions."""
+    root = AIRCRAFT_ROOT / "aircraft"
+    return sorted(p.name for p in root.iterdir() if (p / f"{p.name}.xml").is_file())
+
+
+def new_fdm(aircraft: str, dt_s: float) -> jsbsim.FGFDMExec:
+    """A fresh FGFDMExec with ``aircraft`` loaded, output disabled, time step ``dt_s``."""
+    if aircraft not in available_aircraft():
+        raise AircraftNotFoundError(
+            f"unknown aircraft {aircraft!r} (available: {', '.join(available_aircraft())})")
+    fdm = jsbsim.FGFDMExec(str(AIRCRAFT_ROOT), None)
+    fdm.set_debug_level(0)
+    fdm.set_aircraft_path("aircraft")
+    if not fdm.load_model(aircraft):
+        raise AircraftNotFoundError(f"JSBSim could not load aircraft {aircraft!r}")
+    fdm.set_dt(dt_s)
+    return fdm
+
+
+def write_ic(fdm: jsbsim.FGFDMExec, *, altitude_m: float, ground_elevation_m: float,
+             speed_mps: float, alpha_deg: float, theta_deg: float, beta_deg: float = 0.0,
+             phi_deg: float = 0.0, psi_deg: float = 0.0, p_degps: float = 0.0,
+             q_degps: float = 0.0, r_degps: float = 0.0) -> None:
+    """Write an initial condition (always in this order; see the module note on determinism)."""
+    fdm["ic/terrain-elevation-ft"] = ground_elevation_m / FT
+    fdm["ic/h-sl-ft"] = (ground_elevation_m + altitude_m) / FT
+    fdm["ic/vt-fps"] = speed_mps / FT
+    fdm["ic/alpha-deg"] = alpha_deg
+    fdm["ic/beta-deg"] = beta_deg
+    fdm["ic/theta-deg"] = theta_deg
+    fdm["ic/phi-deg"] = phi_deg
+    fdm["ic/psi-true-deg"] = psi_deg
+    fdm["ic/p-rad_sec"] = p_degps * DEG
+    fdm["ic/q-rad_sec"] = q_degps * DEG
+    fdm["ic/r-rad_sec"] = r_degps * DEG
+
+
+class Aircraft:
+    """One agent's FDM, created once and reset between runs.
+
+    ``reset`` puts it at an initial condition with the surfaces at the trim commands;
+    ``read_state`` gives the control state (layout ``controllers.signals.STATE``, x and y with
+    the agent's start offsets added), ``read_extra`` the telemetry extras (:data:`EXTRA`),
+    ``contact`` the any-contact flag; ``write`` takes a command vector (layout
+    ``controllers.signals.CMD``, absolute deflections in rad); ``step`` advances one dt.
+    """
+
+    def __init__(self, aircraft: str, dt_s: float) -> None:
+        self.aircraft = aircraft
+        self.dt_s = dt_s
+        self._fdm: jsbsim.FGFDMExec | None = None
+        self._ic_key: tuple | None = None
+        self._offset = np.zeros(len(sig.STATE))
+
+    def reset(self, ic_key: tuple, ic: dict[str, float], x0_m: float, y0_m: float,
+              trim_commands: np.ndarray, seed: int) -> None:
+        """Start a run: IC ``ic`` (kwargs of :func:`write_ic`), surfaces at ``trim_commands``.
+
+        ``ic_key`` identifies the IC; the same key reuses the FGFDMExec, another builds a new one.
+        """
+        if self._fdm is None or ic_key != self._ic_key:
+            self._fdm = new_fdm(self.aircraft, self.dt_s)
+            write_ic(self._fdm, **ic)
+            self._ic_key = ic_key
+            pm = self._fdm.get_property_manager()
+            self._state_nodes = [pm.get_node(name, False) for name, _ in _READ_STATE]
+            self._extra_nodes = [pm.get_node(name, False) for name, _ in _READ_EXTRA]
+            self._write_nodes = [pm.get_node(name, True) for name, _ in _WRITE]
+            self._contact_node = pm.get_node("fcs/contact-any", False)
+            self.run = self._fdm.run
+        fdm = self._fdm
+        fdm["simulation/randomseed"] = seed
+        fdm.reset_to_initial_conditions(2)  # 2: skip RunIC, we run it below with trim status on
+        self.write(trim_commands)
+        fdm["fcs/elevator-trim-rad"] = float(trim_commands[sig.ELEVATOR])
+        fdm["fcs/tvc-trim-rad"] = float(trim_commands[sig.TVC])
+        fdm["propulsion/engine[0]/set-running"] = 1
+        fdm.set_trim_status(True)
+        fdm.run_ic()
+        fdm.set_trim_status(False)
+        self._offset[sig.X_] = x0_m
+        self._offset[sig.Y_] = y0_m
+
+    def read_state(self) -> np.ndarray:
+        """The control state (layout ``controllers.signals.STATE``) in SI units."""
+        return np.array(list(map(_GET, self._state_nodes))) * _SCALE_STATE + self._offset
+
+    def read_extra(self) -> np.ndarray:
+        """The telemetry extras (layout :data:`EXTRA`) in SI units."""
+        return np.array(list(map(_GET, self._extra_nodes))) * _SCALE_EXTRA
+
+    def contact(self) -> bool:
+        """True when any gear or structure contact touches the ground."""
+        return self._contact_node.get_double_value() > 0.0
+
+    def write(self, commands: np.ndarray) -> None:
+        """Write a command vector (layout ``controllers.signals.CMD``) to the FCS inputs."""
+        for node, (_, k), value in zip(self._write_nodes, _WRITE, commands.tolist(), strict=True):
+            _SET(node, value * k)
+
+    def step(self) -> None:
+        """Advance the FDM by one dt."""
+        self._fdm.run()
+
+    @property
+    def fdm(self) -> jsbsim.FGFDMExec:
+        """The underlying FGFDMExec (for tests and diagnostics)."""
+        if self._fdm is None:
+            raise RuntimeError("Aircraft.reset() has not been called")
+        return self._fdm
