@@ -1,0 +1,1 @@
+"""Standalone check of the aircraft with JSBSim's own program (see ``../README.md``)."""
