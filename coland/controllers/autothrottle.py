@@ -1,7 +1,8 @@
 """Autothrottle: airspeed hold, PI on the speed error around the trim throttle.
 
-throttle = throttle_trim + kp (V_ref − V) + ki ∫(V_ref − V) dt, clamped to [0, 1]; the integrator
-stops growing while the throttle is saturated (anti-windup).
+throttle = throttle_trim + kp (V_ref − V) + ki ∫(V_ref − V) dt, clamped to [0, 1]; the
+integrator is frozen while the throttle is saturated in the direction of the error
+(anti-windup).
 """
 
 from __future__ import annotations
@@ -9,6 +10,21 @@ from __future__ import annotations
 import numpy as np
 
 from . import signals as sig
+from .jit import kernel
+
+
+@kernel
+def autothrottle_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim: np.ndarray,
+                        integ: np.ndarray, kp: float, ki: float, dt: float) -> None:
+    """Throttle column of ``U`` for every row; updates ``integ`` in place."""
+    for i in range(X.shape[0]):
+        e = R[i, sig.SPEED_REF] - X[i, sig.V]
+        trial = integ[i] + e * dt
+        raw = trim[i] + kp * e + ki * trial
+        if (0.0 < raw < 1.0) or (raw <= 0.0 and e > 0.0) or (raw >= 1.0 and e < 0.0):
+            integ[i] = trial
+        u = trim[i] + kp * e + ki * integ[i]
+        U[i, sig.THROTTLE] = min(max(u, 0.0), 1.0)
 
 
 class Autothrottle:
@@ -17,19 +33,13 @@ class Autothrottle:
     def __init__(self, kp_per_mps: float, ki_per_m: float) -> None:
         self.kp = kp_per_mps
         self.ki = ki_per_m
-        self._trim = np.zeros(0)
-        self._integ = np.zeros(0)
+        self.reset(np.zeros((0, len(sig.CMD))))
 
     def reset(self, trim: np.ndarray) -> None:
         """Zero the integrator; remember the trim throttle."""
-        self._trim = trim[:, sig.THROTTLE].copy()
+        self._trim = np.ascontiguousarray(trim[:, sig.THROTTLE])
         self._integ = np.zeros(len(trim))
 
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write the throttle column of ``U``."""
-        e = R[:, sig.SPEED_REF] - X[:, sig.V]
-        raw = self._trim + self.kp * e + self.ki * (self._integ + e * dt_s)
-        free = (raw > 0.0) & (raw < 1.0)
-        self._integ += np.where(free | ((raw <= 0.0) & (e > 0)) | ((raw >= 1.0) & (e < 0)),
-                                e * dt_s, 0.0)
-        U[:, sig.THROTTLE] = np.clip(self._trim + self.kp * e + self.ki * self._integ, 0.0, 1.0)
+        autothrottle_kernel(X, R, U, self._trim, self._integ, self.kp, self.ki, dt_s)

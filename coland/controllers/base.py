@@ -13,6 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from . import signals as sig
+from .jit import kernel
 
 SURFACE_LIMIT_RAD = math.radians(20.0)  # elevator and TVC: the paper's Table 2 (±20°)
 #: lower and upper bound of every command column (layout ``signals.CMD``)
@@ -32,9 +33,16 @@ class Controller(Protocol):
         """Write this controller's command columns of ``U`` from state ``X``, reference ``R``."""
 
 
-def clip_commands(U: np.ndarray) -> np.ndarray:
+@kernel
+def _clip(U: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    for i in range(U.shape[0]):
+        for k in range(U.shape[1]):
+            U[i, k] = min(max(U[i, k], lo[k]), hi[k])
+
+
+def clip_kernel(U: np.ndarray) -> np.ndarray:
     """Saturate a command matrix at the actuator limits (in place; returns ``U``)."""
-    np.clip(U, CMD_LOWER, CMD_UPPER, out=U)
+    _clip(U, CMD_LOWER, CMD_UPPER)
     return U
 
 

@@ -12,6 +12,17 @@ import math
 import numpy as np
 
 from . import signals as sig
+from .jit import kernel
+
+
+@kernel
+def glide_kernel(X: np.ndarray, R: np.ndarray, h0: np.ndarray, x0: np.ndarray, tan_g: float,
+                 hdot_ref: float) -> None:
+    """Altitude and sink-rate reference columns of ``R`` for every row."""
+    for i in range(X.shape[0]):
+        h = max(h0[i] + tan_g * (X[i, sig.X_] - x0[i]), 0.0)
+        R[i, sig.H_REF] = h
+        R[i, sig.HDOT_REF] = hdot_ref if h > 0.0 else 0.0
 
 
 class GlideSlope:
@@ -32,10 +43,7 @@ class GlideSlope:
         self._R[:, sig.PSI_REF] = X0[:, sig.PSI]
 
     def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:
-        """Reference matrix (layout ``signals.REF``) for the current state."""
-        R = self._R
-        h_ref = self._h0 + math.tan(self.gamma) * (X[:, sig.X_] - self._x0)
-        np.maximum(h_ref, 0.0, out=h_ref)
-        R[:, sig.H_REF] = h_ref
-        R[:, sig.HDOT_REF] = np.where(h_ref > 0.0, self.speed * math.sin(self.gamma), 0.0)
-        return R
+        """Reference matrix (layout ``signals.REF``) for the current state (reused array)."""
+        glide_kernel(X, self._R, self._h0, self._x0, math.tan(self.gamma),
+                     self.speed * math.sin(self.gamma))
+        return self._R

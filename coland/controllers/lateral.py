@@ -12,9 +12,23 @@ import math
 import numpy as np
 
 from . import signals as sig
-from .base import wrap_angle
+from .jit import kernel
 
 _PSI_CMD_LIMIT = math.radians(20.0)
+
+
+@kernel
+def lateral_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_a: np.ndarray,
+                   trim_r: np.ndarray, k_phi: float, k_p: float, k_psi: float, k_y: float,
+                   k_r: float, phi_lim: float, psi_lim: float) -> None:
+    """Aileron and rudder columns of ``U`` for every row."""
+    for i in range(X.shape[0]):
+        psi_off = min(max(k_y * (R[i, sig.Y_REF] - X[i, sig.Y_]), -psi_lim), psi_lim)
+        err = R[i, sig.PSI_REF] + psi_off - X[i, sig.PSI]
+        err = (err + math.pi) % (2.0 * math.pi) - math.pi
+        phi_cmd = min(max(k_psi * err, -phi_lim), phi_lim)
+        U[i, sig.AILERON] = trim_a[i] + k_phi * (phi_cmd - X[i, sig.PHI]) - k_p * X[i, sig.P]
+        U[i, sig.RUDDER] = trim_r[i] + k_r * X[i, sig.R_]
 
 
 class LateralHold:
@@ -24,20 +38,14 @@ class LateralHold:
                  phi_cmd_limit_deg: float) -> None:
         self.k_phi, self.k_p, self.k_psi, self.k_y, self.k_r = k_phi, k_p_s, k_psi, k_y_radpm, k_r_s
         self.phi_lim = math.radians(phi_cmd_limit_deg)
-        self._trim_a = np.zeros(0)
-        self._trim_r = np.zeros(0)
+        self.reset(np.zeros((0, len(sig.CMD))))
 
     def reset(self, trim: np.ndarray) -> None:
         """Remember the trim aileron and rudder (zero for a symmetric aircraft)."""
-        self._trim_a = trim[:, sig.AILERON].copy()
-        self._trim_r = trim[:, sig.RUDDER].copy()
+        self._trim_a = np.ascontiguousarray(trim[:, sig.AILERON])
+        self._trim_r = np.ascontiguousarray(trim[:, sig.RUDDER])
 
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write the aileron and rudder columns of ``U``."""
-        psi_off = np.clip(self.k_y * (R[:, sig.Y_REF] - X[:, sig.Y_]), -_PSI_CMD_LIMIT,
-                          _PSI_CMD_LIMIT)
-        psi_err = wrap_angle(R[:, sig.PSI_REF] + psi_off - X[:, sig.PSI])
-        phi_cmd = np.clip(self.k_psi * psi_err, -self.phi_lim, self.phi_lim)
-        U[:, sig.AILERON] = self._trim_a + self.k_phi * (phi_cmd - X[:, sig.PHI]) \
-            - self.k_p * X[:, sig.P]
-        U[:, sig.RUDDER] = self._trim_r + self.k_r * X[:, sig.R_]
+        lateral_kernel(X, R, U, self._trim_a, self._trim_r, self.k_phi, self.k_p, self.k_psi,
+                       self.k_y, self.k_r, self.phi_lim, _PSI_CMD_LIMIT)

@@ -15,8 +15,24 @@ import math
 import numpy as np
 
 from . import signals as sig
+from .jit import kernel
 
 _I_LIMIT_RAD = math.radians(10.0)
+
+
+@kernel
+def pid_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_e: np.ndarray,
+               trim_t: np.ndarray, integ: np.ndarray, k_h: float, gamma_lim: float,
+               k_gamma: float, ki: float, k_q: float, i_lim: float, dt: float) -> None:
+    """Elevator (and TVC at trim) columns of ``U`` for every row; updates ``integ`` in place."""
+    for i in range(X.shape[0]):
+        g_cmd = R[i, sig.GAMMA_REF] + k_h * (R[i, sig.H_REF] - X[i, sig.H])
+        g_cmd = min(max(g_cmd, -gamma_lim), gamma_lim)
+        e = g_cmd - X[i, sig.GAMMA]
+        if ki > 0.0:
+            integ[i] = min(max(integ[i] + e * dt, -i_lim), i_lim)
+        U[i, sig.ELEVATOR] = trim_e[i] - (k_gamma * e + ki * integ[i]) + k_q * X[i, sig.Q]
+        U[i, sig.TVC] = trim_t[i]
 
 
 class PidLongitudinal:
@@ -29,25 +45,16 @@ class PidLongitudinal:
         self.k_gamma = k_gamma
         self.ki = ki_gamma_ps
         self.k_q = k_q_s
-        self._trim_e = np.zeros(0)
-        self._trim_t = np.zeros(0)
-        self._integ = np.zeros(0)
+        self.i_lim = _I_LIMIT_RAD / ki_gamma_ps if ki_gamma_ps > 0 else 0.0
+        self.reset(np.zeros((0, len(sig.CMD))))
 
     def reset(self, trim: np.ndarray) -> None:
         """Zero the integrators; remember the trim elevator and TVC."""
-        self._trim_e = trim[:, sig.ELEVATOR].copy()
-        self._trim_t = trim[:, sig.TVC].copy()
+        self._trim_e = np.ascontiguousarray(trim[:, sig.ELEVATOR])
+        self._trim_t = np.ascontiguousarray(trim[:, sig.TVC])
         self._integ = np.zeros(len(trim))
 
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write the elevator (and TVC at trim) columns of ``U``."""
-        gamma_cmd = R[:, sig.GAMMA_REF] + self.k_h * (R[:, sig.H_REF] - X[:, sig.H])
-        np.clip(gamma_cmd, -self.gamma_lim, self.gamma_lim, out=gamma_cmd)
-        e = gamma_cmd - X[:, sig.GAMMA]
-        if self.ki > 0.0:
-            self._integ += e * dt_s
-            lim = _I_LIMIT_RAD / self.ki
-            np.clip(self._integ, -lim, lim, out=self._integ)
-        U[:, sig.ELEVATOR] = (self._trim_e - (self.k_gamma * e + self.ki * self._integ)
-                              + self.k_q * X[:, sig.Q])
-        U[:, sig.TVC] = self._trim_t
+        pid_kernel(X, R, U, self._trim_e, self._trim_t, self._integ, self.k_h, self.gamma_lim,
+                   self.k_gamma, self.ki, self.k_q, self.i_lim, dt_s)

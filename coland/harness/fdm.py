@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ os.environ.setdefault("JSBSIM_DEBUG", "0")  # JSBSim reads it once, at import: n
 import jsbsim  # noqa: E402
 
 from ..controllers import signals as sig  # noqa: E402
+from ..controllers.jit import kernel  # noqa: E402
 
 FT = 0.3048
 LBF = 4.4482216152605
@@ -183,8 +185,76 @@ class Aircraft:
         self._fdm.run()
 
     @property
+    def offset(self) -> np.ndarray:
+        """What ``read_state`` adds to the raw state (the agent's start x and lane y)."""
+        return self._offset
+
+    @property
     def fdm(self) -> jsbsim.FGFDMExec:
         """The underlying FGFDMExec (for tests and diagnostics)."""
         if self._fdm is None:
             raise RuntimeError("Aircraft.reset() has not been called")
         return self._fdm
+
+
+@kernel
+def _unpack(raw: np.ndarray, out: np.ndarray, rows: np.ndarray, scale: np.ndarray,
+            offset: np.ndarray) -> None:
+    m = scale.shape[0]
+    for j in range(rows.shape[0]):
+        for k in range(m):
+            out[rows[j], k] = raw[j * m + k] * scale[k] + offset[j, k]
+
+
+@kernel
+def _pack(U: np.ndarray, rows: np.ndarray, scale: np.ndarray, out: np.ndarray) -> None:
+    m = scale.shape[0]
+    for j in range(rows.shape[0]):
+        for k in range(m):
+            out[j * m + k] = U[rows[j], k] * scale[k]
+
+
+class BatchIO:
+    """Batched property I/O over several agents: one flat node list per kind, one call each.
+
+    Reading 13 properties of 3 agents through per-agent calls and arrays costs about half a
+    JSBSim step of the three; one ``map`` over a flat node list plus one compiled unpack costs a
+    fifth. Rebuild it when the set of active agents changes.
+    """
+
+    def __init__(self, aircraft: list[Aircraft], rows: list[int]) -> None:
+        self.rows = np.asarray(rows, dtype=np.intp)
+        sel = [aircraft[i] for i in rows]
+        self._state = [n for a in sel for n in a._state_nodes]
+        self._extra = [n for a in sel for n in a._extra_nodes]
+        self._write = [n for a in sel for n in a._write_nodes]
+        self._contact = [a._contact_node for a in sel]
+        self._offset = np.array([a.offset for a in sel]).reshape(len(sel), len(sig.STATE))
+        self._no_offset = np.zeros((len(sel), len(EXTRA)))
+        self._wscale = np.array([k for _, k in _WRITE])
+        self._wbuf = np.zeros(len(self._write))
+        self.steppers = [a.run for a in sel]
+
+    def read_state(self, X: np.ndarray) -> None:
+        """Fill the rows of ``X`` (n_agents × len(STATE)) of the agents of this batch."""
+        raw = np.fromiter(map(_GET, self._state), float, len(self._state))
+        _unpack(raw, X, self.rows, _SCALE_STATE, self._offset)
+
+    def read_extra(self, XE: np.ndarray) -> None:
+        """Fill the rows of ``XE`` (n_agents × len(EXTRA)) of the agents of this batch."""
+        raw = np.fromiter(map(_GET, self._extra), float, len(self._extra))
+        _unpack(raw, XE, self.rows, _SCALE_EXTRA, self._no_offset)
+
+    def write(self, U: np.ndarray) -> None:
+        """Write the command rows (layout ``controllers.signals.CMD``) of this batch."""
+        _pack(U, self.rows, self._wscale, self._wbuf)
+        deque(map(_SET, self._write, self._wbuf.tolist()), maxlen=0)
+
+    def any_contact(self) -> bool:
+        """True when any agent of the batch touches the ground."""
+        return any(map(_GET, self._contact))
+
+    def contact_rows(self) -> list[int]:
+        """Rows (agent indices) of the batch whose agent touches the ground."""
+        return [int(r) for r, n in zip(self.rows, self._contact, strict=True)
+                if n.get_double_value() > 0.0]

@@ -25,19 +25,24 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers import signals as sig
-from ..controllers.base import Controller, clip_commands
-from .fdm import EXTRA, Aircraft
+from ..controllers.base import Controller, clip_kernel
+from ..controllers.jit import kernel
+from .fdm import EXTRA, Aircraft, BatchIO
 from .fdm import E as XE
 from .scenario import Scenario
 from .telemetry import TelemetryLog
+from .termination import (
+    ENVELOPE_REASONS,
+    FLYING,
+    TIME_LIMIT,
+    classify_contact,
+    envelope_arrays,
+    envelope_kernel,
+)
 from .trim import TrimPoint, trim_point
 
 RAD2DEG = 180.0 / math.pi
 RAD2_TO_DEG2 = RAD2DEG * RAD2DEG
-
-FLYING = "flying"
-LANDED = "landed"
-TIME_LIMIT = "time_limit"
 
 
 class Reference:
@@ -100,33 +105,73 @@ class Fleet:
         return T, trims
 
 
-def _classify_contact(x: np.ndarray, e: np.ndarray, max_sink_mps: float) -> str:
-    """Why an agent's contact ends its flight: landed, or which kind of crash."""
-    if e[XE["strike_tail"]] > 0:
-        return "tail_strike"
-    if e[XE["strike_nose"]] > 0:
-        return "nose_strike"
-    if e[XE["wow_main"]] == 0 and e[XE["wow_nose"]] > 0:
-        return "nose_gear_first"
-    if -x[sig.HDOT] > max_sink_mps:
-        return "crash_sink_rate"
-    return LANDED
+@kernel
+def _record(buf: np.ndarray, n: int, tick: int, rows: np.ndarray, X: np.ndarray,
+            XEm: np.ndarray, R: np.ndarray) -> None:
+    ns, ne, nr = X.shape[1], XEm.shape[1], R.shape[1]
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        b = buf[n + j]
+        b[0] = tick
+        b[1] = i
+        for k in range(ns):
+            b[2 + k] = X[i, k]
+        for k in range(ne):
+            b[2 + ns + k] = XEm[i, k]
+        for k in range(nr):
+            b[2 + ns + ne + k] = R[i, k]
 
 
-def _envelope(x: np.ndarray, sc: Scenario) -> str | None:
-    """Divergence check on one agent's state; the reason, or None when inside the envelope."""
-    lim = sc.limits
-    if not np.all(np.isfinite(x)):
-        return "diverged_nan"
-    a = x[sig.ALPHA] * RAD2DEG
-    if a < lim.min_alpha_deg or a > lim.max_alpha_deg:
-        return "diverged_alpha"
-    if x[sig.V] < lim.min_speed_mps or x[sig.V] > lim.max_speed_mps:
-        return "diverged_speed"
-    if (abs(x[sig.THETA]) * RAD2DEG > lim.max_abs_theta_deg
-            or abs(x[sig.PHI]) * RAD2DEG > lim.max_abs_phi_deg):
-        return "diverged_attitude"
-    return None
+class _Recorder:
+    """Raw SI rows (tick, agent, X, extras, R) in a growing preallocated array.
+
+    Converting to telemetry columns (degrees, names) happens once, vectorised, at the end:
+    per logged tick the loop only copies three small matrices.
+    """
+
+    def __init__(self, n_agents: int, capacity: int) -> None:
+        self._w = 2 + len(sig.STATE) + len(EXTRA) + len(sig.REF)
+        self._buf = np.empty((max(capacity, 16), self._w))
+        self._n = 0
+        self._final: dict[int, str] = {}
+
+    def add(self, tick: int, rows: np.ndarray, X: np.ndarray, XEm: np.ndarray,
+            R: np.ndarray) -> None:
+        k = len(rows)
+        if self._n + k > len(self._buf):
+            self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
+        _record(self._buf, self._n, tick, rows, X, XEm, R)
+        self._n += k
+
+    def add_final(self, tick: int, i: int, X: np.ndarray, XEm: np.ndarray, R: np.ndarray,
+                  reason: str) -> None:
+        self._final[self._n] = reason
+        self.add(tick, np.array([i], dtype=np.intp), X, XEm, R)
+
+    def emit(self, log: TelemetryLog, dt_s: float) -> None:
+        """Append every recorded row to ``log`` in one call."""
+        b = self._buf[:self._n]
+        ns, ne = len(sig.STATE), len(EXTRA)
+        x = b[:, 2:2 + ns]
+        e = b[:, 2 + ns:2 + ns + ne]
+        r = b[:, 2 + ns + ne:]
+        ticks = b[:, 0].astype(np.int64)
+        status = [FLYING] * self._n
+        for row, reason in self._final.items():
+            status[row] = reason
+        log.append(ticks, ticks * dt_s, b[:, 1].astype(np.intp), {
+            "x_m": x[:, sig.X_], "y_m": x[:, sig.Y_], "h_m": x[:, sig.H],
+            "speed_mps": x[:, sig.V], "alpha_deg": x[:, sig.ALPHA] * RAD2DEG,
+            "gamma_deg": x[:, sig.GAMMA] * RAD2DEG, "theta_deg": x[:, sig.THETA] * RAD2DEG,
+            "phi_deg": x[:, sig.PHI] * RAD2DEG, "psi_deg": x[:, sig.PSI] * RAD2DEG,
+            "q_degps": x[:, sig.Q] * RAD2DEG, "hdot_mps": x[:, sig.HDOT],
+            "nz_g": e[:, XE["nz_g"]], "elevator_deg": e[:, XE["elevator_rad"]] * RAD2DEG,
+            "tvc_deg": e[:, XE["tvc_rad"]] * RAD2DEG, "throttle": e[:, XE["throttle"]],
+            "thrust_n": e[:, XE["thrust_n"]], "h_ref_m": r[:, sig.H_REF],
+            "hdot_ref_mps": r[:, sig.HDOT_REF], "wow": e[:, XE["wow_main"]].astype(np.int64),
+            "J1_cum": e[:, XE["J1_rad2s"]] * RAD2_TO_DEG2,
+            "J2_cum": e[:, XE["J2_rad2s"]] * RAD2_TO_DEG2,
+        }, status)
 
 
 def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
@@ -139,8 +184,11 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
     ldiv = sc.log_divisor
     T, trims = fleet.reset(sc)
     agents = fleet.agents
-    X = np.stack([a.read_state() for a in agents])
+    X = np.zeros((n, len(sig.STATE)))
     XEm = np.zeros((n, len(EXTRA)))
+    active = list(range(n))
+    io = BatchIO(agents, active)
+    io.read_state(X)
     U = T.copy()
     stack.reference.reset(X)
     for c in stack.controllers:
@@ -148,78 +196,55 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
     R = stack.reference.reference(X, 0.0)
     status = [FLYING] * n
     end_tick = [sc.n_ticks] * n
-    obstacle = sc.obstacle
-    clearance: list[float | None] = [None] * n
-    active = list(range(n))
+    lim, obst = envelope_arrays(sc)
+    clearance = np.full(n, np.nan)
+    codes = np.zeros(n, dtype=np.int64)
+    rec = _Recorder(n, n * (sc.n_ticks // ldiv + 2)) if log is not None else None
 
     def finish(i: int, tick: int, reason: str) -> None:
         status[i] = reason
         end_tick[i] = tick
-        if log is not None:
-            XEm[i] = agents[i].read_extra()
-            _append(log, tick, tick * dt, [i], X, XEm, R, [reason])
+        if rec is not None:
+            BatchIO(agents, [i]).read_extra(XEm)
+            rec.add_final(tick, i, X, XEm, R, reason)
 
     for tick in range(sc.n_ticks + 1):
-        t = tick * dt
         if tick % cdiv == 0:
-            for i in active:
-                X[i] = agents[i].read_state()
-            for i in list(active):
-                reason = _envelope(X[i], sc)
-                if reason is None and obstacle is not None:
-                    half = 0.5 * obstacle.length_m
-                    if abs(X[i, sig.X_] - obstacle.x_m) <= half:
-                        gap = X[i, sig.H] - obstacle.top_m
-                        clearance[i] = gap if clearance[i] is None else min(clearance[i], gap)
-                        if gap < 0.0:
-                            reason = "crash_obstacle"
-                if reason is not None:
-                    finish(i, tick, reason)
+            io.read_state(X)
+            if envelope_kernel(X, io.rows, lim, obst, clearance, codes):
+                for i in [int(r) for r in io.rows if codes[r]]:
+                    finish(i, tick, ENVELOPE_REASONS[codes[i]])
                     active.remove(i)
-            if not active:
-                break
-            R = stack.reference.reference(X, t)
+                if not active:
+                    break
+                io = BatchIO(agents, active)
+            R = stack.reference.reference(X, tick * dt)
             for c in stack.controllers:
                 c.step(X, R, U, dt * cdiv)
-            clip_commands(U)
-            for i in active:
-                agents[i].write(U[i])
-            if log is not None and tick % ldiv == 0:
-                for i in active:
-                    XEm[i] = agents[i].read_extra()
-                _append(log, tick, t, active, X, XEm, R, [FLYING] * len(active))
+            clip_kernel(U)
+            io.write(U)
+            if rec is not None and tick % ldiv == 0:
+                io.read_extra(XEm)
+                rec.add(tick, io.rows, X, XEm, R)
         if tick == sc.n_ticks:
             break
-        for i in active:
-            agents[i].run()
-        touched = [i for i in active if agents[i].contact()]
-        for i in touched:
-            X[i] = agents[i].read_state()
-            e = agents[i].read_extra()
-            finish(i, tick + 1, _classify_contact(X[i], e, sc.limits.max_sink_rate_mps))
-            active.remove(i)
-        if touched and not active:
-            break
+        for run in io.steppers:
+            run()
+        if io.any_contact():
+            touched = io.contact_rows()
+            one = BatchIO(agents, touched)
+            one.read_state(X)
+            one.read_extra(XEm)
+            for i in touched:
+                finish(i, tick + 1, classify_contact(X[i], XEm[i], sc.limits.max_sink_rate_mps))
+                active.remove(i)
+            if not active:
+                break
+            io = BatchIO(agents, active)
     for i in active:
         finish(i, sc.n_ticks, TIME_LIMIT)
+    if rec is not None:
+        rec.emit(log, dt)
+    clr = [None if math.isnan(c) else float(c) for c in clearance]
     return Outcome(termination=status, end_tick=end_tick, trims=trims,
-                   min_obstacle_clearance_m=clearance)
-
-
-def _append(log: TelemetryLog, tick: int, t: float, idx: Sequence[int], X: np.ndarray,
-            XEm: np.ndarray, R: np.ndarray, status: Sequence[str]) -> None:
-    rows = np.asarray(idx, dtype=np.intp)
-    x, e, r = X[rows], XEm[rows], R[rows]
-    log.append(tick, t, rows, {
-        "x_m": x[:, sig.X_], "y_m": x[:, sig.Y_], "h_m": x[:, sig.H],
-        "speed_mps": x[:, sig.V], "alpha_deg": x[:, sig.ALPHA] * RAD2DEG,
-        "gamma_deg": x[:, sig.GAMMA] * RAD2DEG, "theta_deg": x[:, sig.THETA] * RAD2DEG,
-        "phi_deg": x[:, sig.PHI] * RAD2DEG, "psi_deg": x[:, sig.PSI] * RAD2DEG,
-        "q_degps": x[:, sig.Q] * RAD2DEG, "hdot_mps": x[:, sig.HDOT],
-        "nz_g": e[:, XE["nz_g"]], "elevator_deg": e[:, XE["elevator_rad"]] * RAD2DEG,
-        "tvc_deg": e[:, XE["tvc_rad"]] * RAD2DEG, "throttle": e[:, XE["throttle"]],
-        "thrust_n": e[:, XE["thrust_n"]], "h_ref_m": r[:, sig.H_REF],
-        "hdot_ref_mps": r[:, sig.HDOT_REF], "wow": e[:, XE["wow_main"]].astype(np.int64),
-        "J1_cum": e[:, XE["J1_rad2s"]] * RAD2_TO_DEG2,
-        "J2_cum": e[:, XE["J2_rad2s"]] * RAD2_TO_DEG2,
-    }, status)
+                   min_obstacle_clearance_m=clr)

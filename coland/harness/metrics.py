@@ -19,7 +19,9 @@ Per agent (``result["agents"][agent_id]``, agents in order of first appearance):
 * ``J2`` [deg²·s]: ``J2_cum`` of the last row, ∫(δT − δT_trim)² dt over the run.
 * ``max_abs_elevator_deg`` [deg]: max |``elevator_deg``| over the agent's rows.
 * ``max_abs_tvc_deg`` [deg]: max |``tvc_deg``| over the agent's rows.
-* ``max_load_factor_g`` / ``min_load_factor_g`` [g]: max / min of ``nz_g`` over its rows.
+* ``max_load_factor_g`` / ``min_load_factor_g`` [g]: max / min of ``nz_g`` over its airborne
+  rows (status ``flying``): the final contact row is left out, its ``nz_g`` is the gear's impact
+  spike, not the flight's load factor (None when the agent has no airborne row).
 * ``termination`` [-]: ``status`` of the last row.
 * ``duration_s`` [s]: ``time_s`` of the last row.
 
@@ -106,13 +108,14 @@ def compute_metrics(df: pd.DataFrame, *, separation_threshold_m: float | None = 
 def _agent_metrics(df: pd.DataFrame, agent_ids: list[str]) -> dict[str, dict]:
     """Per-agent metrics, keyed by agent id in first-appearance order."""
     key = df["agent"].astype(str)
-    grouped = df.groupby(key, sort=False)
     is_last = ~key.duplicated(keep="last").to_numpy()
     last = df[is_last].set_index(key[is_last].to_numpy())
     max_elev = df["elevator_deg"].abs().groupby(key, sort=False).max()
     max_tvc = df["tvc_deg"].abs().groupby(key, sort=False).max()
-    nz_max = grouped["nz_g"].max()
-    nz_min = grouped["nz_g"].min()
+    airborne = df["status"].astype(str) == "flying"  # the contact row's nz is the gear impact
+    nz_air = df["nz_g"].where(airborne)
+    nz_max = nz_air.groupby(key, sort=False).max()
+    nz_min = nz_air.groupby(key, sort=False).min()
     out: dict[str, dict] = {}
     for agent in agent_ids:
         row = last.loc[agent]

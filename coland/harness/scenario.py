@@ -1,4 +1,4 @@
-"""Scenario files: TOML loaded into frozen dataclasses that reject unknown keys and impossible values.
+"""Scenario files: TOML loaded into frozen dataclasses that reject unknown keys and bad values.
 
 A scenario says which aircraft fly, from where, for how long, under which controller and what
 counts as a crash. Every field has its unit in its name. ``load_scenario(path)`` is the one loader;
@@ -114,7 +114,7 @@ class LateralGains:
     k_p_s: float = _f(0.2, lo=0.0, hi=100.0)
     k_psi: float = _f(1.0, lo=0.0, hi=100.0)
     k_y_radpm: float = _f(0.002, lo=0.0, hi=1.0)
-    k_r_s: float = _f(0.3, lo=0.0, hi=100.0)
+    k_r_s: float = _f(0.1, lo=0.0, hi=100.0)
     phi_cmd_limit_deg: float = _f(15.0, lo=0.0, hi=60.0)
 
 
@@ -126,7 +126,7 @@ class ControllerConfig:
     """Which longitudinal controller flies, at which rate, with which gains."""
 
     longitudinal: str = field(default="pid", metadata={"choices": LONGITUDINAL})
-    rate_divisor: int = _f(1, lo=1, hi=1000)
+    rate_divisor: int = _f(3, lo=1, hi=1000)
     pid: PidGains = field(default_factory=PidGains)
     autothrottle: AutothrottleGains = field(default_factory=AutothrottleGains)
     lateral: LateralGains = field(default_factory=LateralGains)

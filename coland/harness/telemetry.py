@@ -162,8 +162,8 @@ class TelemetryLog:
 
     def append(
         self,
-        tick: int,
-        time_s: float,
+        tick: int | np.ndarray,
+        time_s: float | np.ndarray,
         agents: np.ndarray,
         values: Mapping[str, np.ndarray],
         status: Sequence[str],
@@ -171,8 +171,9 @@ class TelemetryLog:
         """Log one tick for the given agents.
 
         Args:
-            tick: Integer tick of this row block.
-            time_s: Simulation time of the tick [s].
+            tick: Integer tick of this row block, or one tick per row (a 1-D integer array
+                aligned with ``agents``: the fleet logs a whole run in one call).
+            time_s: Simulation time of the tick [s], or one time per row.
             agents: 1-D integer indices into ``agent_ids`` of the agents logged at this tick.
             values: Every column except ``tick``, ``time_s``, ``agent`` and ``status``, each a
                 1-D array aligned with ``agents``.
@@ -209,8 +210,8 @@ class TelemetryLog:
             else:
                 arr = arr.astype(np.float64)  # astype copies: the log never aliases the caller
             self._values[name].append(arr)
-        self._ticks.append(np.full(n, int(tick), dtype=np.int64))
-        self._times.append(np.full(n, float(time_s), dtype=np.float64))
+        self._ticks.append(_per_row(tick, n, "tick", np.int64))
+        self._times.append(_per_row(time_s, n, "time_s", np.float64))
         self._agents.append(idx.astype(np.int64))
         self._status.append(stat)
         self._rows += n
@@ -327,6 +328,17 @@ def _coerce(df: pd.DataFrame, source: str) -> pd.DataFrame:
                 raise TelemetryError(f"{source}: column {name!r}: {exc}") from exc
             out[name] = pd.Series(values, index=df.index)
     return pd.DataFrame(out, index=df.index, columns=df.columns)
+
+
+def _per_row(value: object, n: int, name: str, dtype: type) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.ndim == 0:
+        if dtype is np.int64:
+            return np.full(n, int(arr), dtype=np.int64)
+        return np.full(n, float(arr), dtype=np.float64)
+    if arr.shape != (n,):
+        raise ValueError(f"telemetry {name}: expected a scalar or shape ({n},), got {arr.shape}")
+    return _as_int64(arr, name) if dtype is np.int64 else arr.astype(np.float64)
 
 
 def _as_int64(arr: np.ndarray, name: str) -> np.ndarray:

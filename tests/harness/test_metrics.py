@@ -68,7 +68,8 @@ def test_per_agent_touchdown_costs_and_extremes():
     assert (a["J1"], a["J2"]) == (12.5, 3.0), "J1/J2 = last cumulative values"
     assert a["max_abs_elevator_deg"] == 7.5, "max |elevator| picks the negative -7.5"
     assert a["max_abs_tvc_deg"] == 4.0, "max |tvc| picks the negative -4"
-    assert (a["min_load_factor_g"], a["max_load_factor_g"]) == (0.75, 1.5), "nz extremes"
+    assert (a["min_load_factor_g"], a["max_load_factor_g"]) == (0.75, 1.25), (
+        "nz extremes over airborne rows only: the landed row's 1.5 g gear impact is left out")
     assert a["termination"] == "landed" and a["duration_s"] == 4 * DT, "termination, duration"
     assert m["B"]["touchdown_time_s"] == 5 * DT and m["B"]["duration_s"] == 5 * DT, "B lands last"
 
@@ -163,7 +164,7 @@ def test_nan_values_become_none_and_output_is_strict_json(tmp_path: Path):
     df.loc[df.index[-1], "J1_cum"] = np.nan
     m = compute_metrics(df)
     assert m["agents"]["A"]["max_abs_elevator_deg"] is None, "all-NaN statistic => None"
-    assert m["agents"]["A"]["max_load_factor_g"] == 1.5, "NaN samples are skipped"
+    assert m["agents"]["A"]["max_load_factor_g"] == 1.25, "NaN samples are skipped"
     assert m["agents"]["B"]["J1"] is None and m["fleet"]["J1_total"] is None, "NaN J1 => None"
     write_json(m, tmp_path / "metrics.json")  # allow_nan=False: raises on any NaN
     assert json.loads((tmp_path / "metrics.json").read_text()) == m, "JSON round trip"

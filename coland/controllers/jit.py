@@ -1,0 +1,19 @@
+"""One place that decides how controller kernels are compiled.
+
+Controller kernels are small loops over agents compiled with numba (nopython, cached on disk,
+no fastmath, so results are IEEE-exact and identical run to run). A numpy version of the same
+loop costs ~10 µs per call for 3 agents against ~0.5 µs compiled — more than a JSBSim step — and
+the controller must cost no more than the physics (README, design notes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numba
+
+
+def kernel(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """Compile ``fn`` as a controller kernel (``numba.njit(cache=True)``)."""
+    return numba.njit(cache=True, nogil=True)(fn)
