@@ -6,3 +6,9 @@ CLI) and ``coland.controllers`` (control side: pure numpy, never imports jsbsim/
 """
 
 __version__ = "0.1.0"
+
+from .harness.run import RunResult, run_scenario  # noqa: E402
+from .harness.scenario import AgentIC, Obstacle, Scenario, ScenarioError, load_scenario  # noqa: E402
+
+__all__ = ["AgentIC", "Obstacle", "RunResult", "Scenario", "ScenarioError", "load_scenario",
+           "run_scenario", "__version__"]
