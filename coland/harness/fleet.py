@@ -7,8 +7,8 @@ One tick, for all agents together (design.md §1), at t = tick · dt:
 2. the reference layer computes every agent's reference ``R`` from the snapshot;
 3. the controllers compute the commands ``U`` for all agents at once (batched arrays);
 4. commands are clipped to the actuator limits and written (held until the next controller tick);
-5. a telemetry row per active agent is appended (every ``log_divisor`` ticks): the state at t and
-   the commands issued at t;
+5. a telemetry row per active agent is appended (every ``log_divisor`` ticks): the state at t,
+   the reference and the commands in force at t (set at the last controller tick);
 6. every active FDM advances one dt; its contact flag is checked at every tick, so touchdown and
    strikes are caught at the tick they happen (that agent's last row is logged at that tick).
 
@@ -223,9 +223,11 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
                 c.step(X, R, U, dt * cdiv)
             clip_kernel(U)
             io.write(U)
-            if rec is not None and tick % ldiv == 0:
-                io.read_extra(XEm)
-                rec.add(tick, io.rows, X, XEm, R)
+        if rec is not None and tick % ldiv == 0 and tick < sc.n_ticks:  # last row: finish()
+            if tick % cdiv:
+                io.read_state(X)  # between controller ticks: commands and reference are held
+            io.read_extra(XEm)
+            rec.add(tick, io.rows, X, XEm, R)
         if tick == sc.n_ticks:
             break
         for run in io.steppers:
@@ -241,6 +243,8 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
             if not active:
                 break
             io = BatchIO(agents, active)
+    if active:
+        io.read_state(X)  # the final tick need not be a controller tick
     for i in active:
         finish(i, sc.n_ticks, TIME_LIMIT)
     if rec is not None:
