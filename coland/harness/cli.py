@@ -50,18 +50,19 @@ def main() -> None:
               help="Simulated time limit [s] (overrides the scenario).")
 @click.option("--rate", "rate_hz", type=int, default=None,
               help="Base simulation rate [Hz] (overrides the scenario).")
+@click.option("--no-figures", is_flag=True, help="Do not draw figures into the run folder.")
 def run_cmd(scenario: str, out: Path | None, controller: str | None, duration_s: float | None,
-            rate_hz: int | None) -> None:
+            rate_hz: int | None, no_figures: bool) -> None:
     """Fly SCENARIO (a .toml file, or a shipped name: scenario1, scenario2).
 
-    Writes telemetry.csv, manifest.json and metrics.json into the run folder, prints the folder
-    and a summary table.
+    Writes telemetry.csv, manifest.json, metrics.json and figures/ into the run folder, prints
+    the folder and a summary table.
     """
     from .run import run_scenario
 
     try:
         result = run_scenario(scenario, out=out, controller=controller, duration_s=duration_s,
-                              rate_hz=rate_hz)
+                              rate_hz=rate_hz, figures=not no_figures)
     except (ScenarioError, FileExistsError) as exc:
         raise _Fail(str(exc)) from None
     click.echo(f"run folder: {result.run_dir}")

@@ -5,11 +5,12 @@
 >>> result = run_scenario(sc, out="runs/demo")          # doctest: +SKIP
 >>> result.metrics["fleet"]["landed_all"]               # doctest: +SKIP
 
-A run folder holds ``telemetry.csv`` (long format, one row per agent per logged tick),
-``manifest.json`` (the scenario as resolved, seed, versions, git commit, wall time, termination
-reasons, trim points) and ``metrics.json`` (:func:`coland.harness.metrics.compute_metrics` of the
-telemetry table, so a replay of the CSV gives the same numbers). It is written as
-``<name>.partial`` and renamed when complete (:class:`.rundir.RunDir`).
+A run folder holds ``figures/`` (drawn from the telemetry), ``telemetry.csv`` (long format,
+one row per agent per logged tick), ``manifest.json`` (the scenario as resolved, seed, versions,
+git commit, wall time, termination reasons, trim points) and ``metrics.json``
+(:func:`coland.harness.metrics.compute_metrics` of the telemetry table, so a replay of the CSV
+gives the same numbers). It is written as ``<name>.partial`` and renamed when complete
+(:class:`.rundir.RunDir`).
 """
 
 from __future__ import annotations
@@ -65,7 +66,8 @@ def apply_overrides(scenario: Scenario, *, controller: str | None = None,
 def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = None,
                  runs_root: str | Path = DEFAULT_RUNS_ROOT, write: bool = True,
                  controller: str | None = None, duration_s: float | None = None,
-                 rate_hz: int | None = None, fleet: Fleet | None = None) -> RunResult:
+                 rate_hz: int | None = None, fleet: Fleet | None = None,
+                 figures: bool = True) -> RunResult:
     """Fly ``scenario`` (an object, a file path or a shipped name) and return its result.
 
     Args:
@@ -75,6 +77,7 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
         write: When False nothing is written (``run_dir`` is None).
         controller, duration_s, rate_hz: Overrides of the scenario's fields.
         fleet: FDMs to reuse (same aircraft, agent count and dt); built when None.
+        figures: Also draw the figures into ``<run folder>/figures/`` (when writing).
 
     Raises:
         ScenarioError: invalid scenario or override (the message names file and field).
@@ -101,9 +104,21 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
             write_csv(df, rd.path / "telemetry.csv")
             write_json(metrics, rd.path / "metrics.json")
             write_json(manifest, rd.path / "manifest.json")
+            if figures:
+                write_figures(df, sc, rd.path / "figures")
         run_dir = rd.path
     return RunResult(scenario=sc, telemetry=df, metrics=metrics, manifest=manifest,
                      run_dir=run_dir)
+
+
+def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
+    """Draw the run's figures from its telemetry into ``folder``; return the files."""
+    from .plots import save_figure, trajectory_figure  # matplotlib only when drawing
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "trajectory.png"
+    save_figure(trajectory_figure(df, sc.obstacle, title=f"{sc.name}: {sc.description}"), path)
+    return [path]
 
 
 def _git_commit() -> str | None:
