@@ -95,7 +95,7 @@
   </ground_reactions>
 
   <!-- Electric engine + direct thruster: thrust [lbf] = throttle * (P / 745.7) * 550, no spool
-       dynamics. P = 48.768 W gives 160 N at full throttle (climb at +5 deg at 46 m/s needs ~100 N).
+       dynamics. P = 48.768 W gives 160 N at full throttle (a steady +5 deg climb at 46 m/s needs 88.8 N).
        <orient> (not <pointing>) makes propulsion/engine[0]/pitch-angle-rad writable: the thrust
        direction in body axes is (cos p, 0, -sin p), so with the nozzle aft of the CG a positive
        angle gives a nose-down moment M = -l T sin p. -->
