@@ -30,7 +30,7 @@ def _finite(ctx: click.Context, param: click.Parameter, value: Any) -> Any:
     vals = value if isinstance(value, tuple) else (value,)
     for v in vals:
         if v is not None and isinstance(v, float) and not math.isfinite(v):
-            raise click.BadParameter(f"must be a finite number (got {v})")
+            raise click.BadParameter(f"must be a finite number (got {v})", ctx=ctx, param=param)
     return value
 
 
@@ -129,13 +129,21 @@ def format_summary(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def entry() -> None:  # pragma: no cover - console script wrapper
-    """Console-script entry: click with KeyboardInterrupt turned into exit 130."""
+def entry(argv: list[str] | None = None) -> None:
+    """Console-script entry: every usage or input error is one line and exit 2; Ctrl-C is 130.
+
+    click's standalone mode prints usage errors as a three-line block and turns Ctrl-C into
+    "Aborted!" with exit 1; here both are handled by coland.
+    """
     try:
-        main(standalone_mode=True)
-    except KeyboardInterrupt:
+        code = main.main(args=argv, prog_name="coland", standalone_mode=False)
+    except click.exceptions.Abort:
         click.echo("coland: interrupted", err=True)
         sys.exit(130)
+    except click.ClickException as exc:
+        click.echo(f"coland: error: {exc.format_message()}", err=True)
+        sys.exit(BAD_INPUT)
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 __all__ = ["main", "format_summary"]

@@ -31,7 +31,7 @@ import pandas as pd
 from .. import __version__
 from .fleet import Fleet, Outcome, fly
 from .metrics import compute_metrics
-from .rundir import RunDir, default_run_dir, write_json
+from .rundir import RunDir, default_run_dir, partial_path, write_json
 from .scenario import Scenario, ScenarioError, load_scenario
 from .stack import build_stack
 from .telemetry import TelemetryLog, write_csv
@@ -89,6 +89,8 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
             fleet = Fleet(sc.aircraft, len(sc.agents), sc.dt_s)
         except ValueError as exc:
             raise ScenarioError(f"scenario {sc.name!r}: aircraft: {exc}") from None
+    if write and out is not None and (Path(out).exists() or partial_path(Path(out)).exists()):
+        raise FileExistsError(f"{out}: run folder already exists (choose another --out)")
     stack = build_stack(sc)
     log = TelemetryLog(sc.agent_ids)
     t0 = time.perf_counter()

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import types
 import typing
@@ -165,6 +166,8 @@ class Scenario:
     limits: Limits = field(default_factory=Limits)
 
     def __post_init__(self) -> None:
+        if isinstance(self.agents, list):  # friendly: a list of agents built in code
+            object.__setattr__(self, "agents", tuple(self.agents))
         errors = _validate(self, "")
         if errors:
             raise ScenarioError(f"scenario {self.name!r}: " + "; ".join(errors))
@@ -196,12 +199,49 @@ class Scenario:
 # --------------------------------------------------------------------------- validation
 
 
+def _type_error(value: Any, tp: Any, name: str) -> str | None:
+    """Why ``value`` is not of the annotated type ``tp`` (objects built in code), or None."""
+    origin = typing.get_origin(tp)
+    if origin in (types.UnionType, typing.Union):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        (tp,) = [a for a in args if a is not type(None)]
+        origin = typing.get_origin(tp)
+    if origin is tuple:
+        (item,) = [a for a in typing.get_args(tp) if a is not Ellipsis]
+        if not isinstance(value, tuple):
+            return f"{name}: expected a tuple of {_type_name(item)}, got {type(value).__name__}"
+        for i, v in enumerate(value):
+            if not isinstance(v, item):
+                return f"{name}[{i}]: expected {_type_name(item)}, got {type(v).__name__}"
+        return None
+    ok = {float: lambda v: isinstance(v, int | float) and not isinstance(v, bool),
+          int: lambda v: isinstance(v, int) and not isinstance(v, bool)}.get(
+              tp, lambda v: isinstance(v, tp))
+    if not ok(value):
+        return f"{name}: expected {_type_name(tp)}, got {type(value).__name__} {value!r}"
+    return None
+
+
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+-]*$")
+
+
 def _validate(obj: Any, prefix: str) -> list[str]:
     errors: list[str] = []
+    hints = typing.get_type_hints(type(obj))
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         name = f"{prefix}{f.name}"
+        bad_type = _type_error(value, hints[f.name], name)
+        if bad_type:
+            errors.append(bad_type)
+            continue
         errors += _check_value(value, f, name)
+    if isinstance(obj, Scenario) and isinstance(obj.name, str) and obj.name and \
+            not _SAFE_NAME.match(obj.name):
+        errors.append(f"name: must be usable as a folder name (letters, digits, . _ + -), "
+                      f"got {obj.name!r}")
     if isinstance(obj, Scenario):
         if not obj.agents:
             errors.append("agents: at least one agent is required")

@@ -57,11 +57,6 @@ def test_help_exits_0_and_lists_options(tmp_path: Path, args, mentions):
         assert word in res.stdout, f"help of coland {' '.join(args)} mentions {word}"
 
 
-XFAIL_NAN_LINES = pytest.mark.xfail(strict=True, reason=(
-    "BUG coland/harness/cli.py _finite (line 33) raises click.BadParameter, which click prints "
-    "as a usage block (Usage: ..., Try ..., Error: ...) instead of the one stderr line the "
-    "module docstring promises"))
-
 # extra CLI args (a function of tmp_path) and what the one error line must name
 BAD_INPUT = [
     pytest.param(lambda t: [_bad_file(t, "seed = 0\n", 'seed = 0\ncolour = "red"\n')],
@@ -75,7 +70,7 @@ BAD_INPUT = [
     pytest.param(lambda t: [str(t / "nosuch.toml")], ["nosuch.toml", "no such"],
                  id="missing-file"),
     pytest.param(lambda t: ["scenario1", "--duration", "nan"], ["--duration", "finite"],
-                 id="duration-nan", marks=XFAIL_NAN_LINES),
+                 id="duration-nan"),
     pytest.param(lambda t: ["scenario1", "--duration", "-5"],
                  ["scenario1", "duration_s", "must be > 0"], id="duration-negative"),
     pytest.param(lambda t: ["scenario1", "--rate", "7"],
@@ -168,10 +163,6 @@ def test_default_run_folder_is_utc_stamp_and_scenario_name(tmp_path: Path):
     assert (made[0] / "metrics.json").is_file(), "default folder holds the run"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG coland/harness/cli.py run_cmd (line 66) catches only ScenarioError/FileExistsError; a "
-    "scenario name like 'a/b' passes the loader and makes rundir.default_run_dir raise "
-    "ValueError after the whole flight: traceback, exit 1"))
 def test_path_like_scenario_name_is_bad_input(tmp_path: Path):
     path = _bad_file(tmp_path, 'name = "scenario1"', 'name = "a/b"')
     res = _coland("run", path, "--duration", "0.5", cwd=tmp_path)
@@ -235,10 +226,6 @@ def test_interrupted_run_leaves_no_complete_looking_folder(tmp_path: Path, monke
         f"nothing named like the final folder exists: {everything}")
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG coland/harness/cli.py entry (lines 132-138): main(standalone_mode=True) lets click turn "
-    "KeyboardInterrupt into Abort ('Aborted!', exit 1), so the documented exit 130 and "
-    "'coland: interrupted' never happen"))
 def test_ctrl_c_exits_130(monkeypatch, capsys):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt

@@ -216,10 +216,6 @@ def test_scenario_built_in_code_uses_defaults_and_is_validated():
         Scenario(name="code", agents=())
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG coland/harness/scenario.py _check_value (lines 223-240): validation in code checks ranges "
-    "but not types, and only recurses into tuples, so a string, a float for an int, a bool, or "
-    "a list of agents is accepted silently"))
 @pytest.mark.parametrize("changes", [
     {"duration_s": "5"},
     {"rate_hz": 120.0},
