@@ -140,6 +140,9 @@ def entry(argv: list[str] | None = None) -> None:
     except click.exceptions.Abort:
         click.echo("coland: interrupted", err=True)
         sys.exit(130)
+    except click.exceptions.NoArgsIsHelpError as exc:  # bare `coland`: show the help
+        click.echo(exc.format_message())
+        sys.exit(0)
     except click.ClickException as exc:
         click.echo(f"coland: error: {exc.format_message()}", err=True)
         sys.exit(BAD_INPUT)
