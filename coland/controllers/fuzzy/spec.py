@@ -1,0 +1,178 @@
+"""The two fuzzy inference systems of the paper (section 3, Table 1, eq. 7) and their parameters.
+
+Each FIS has two inputs with 7 Gaussian sets (NB NM NS ZE PS PM PB, indices −3…+3) and one output
+with 13 (NB N2XL NXL NL NM NS ZE PS PM PL PXL P2XL PB, indices −6…+6). The sets of a variable are
+symmetric and evenly spaced over its universe [−span, span]: input centers span·k/3, output
+centers span·m/6, all σ = ratio × spacing. The rule base is the diagonal rule
+**output index = input-1 index + input-2 index** (49 rules): all 20 rules printed in the
+paper's Table 1 satisfy it, and it explains why there are exactly 13 output sets.
+
+Signals, signs and units (our choice; the paper gives the signals, not their sign):
+
+* every input is a deviation *state − reference*; a positive deviation means "too high / too
+  steep upward", which needs a nose-down correction, i.e. a positive increment (positive
+  elevator and positive TVC both pitch the nose down), so PB ∧ PB → PB is the right sense;
+* TVC FIS: input 1 = ḣ − ḣ_cmd [m/s], input 2 = γ − γ_cmd [deg] (Table 1's "if ḣ is … and γ
+  is …"), output = ΔδT [deg];
+* elevator FIS: input 1 = γ − γ_cmd [deg], input 2 = α − α_trim [deg] (the paper's α signal adds
+  pitch stiffness; γ carries the guidance), output = Δδe [deg].
+
+The outputs are increments around the trim deflections (the paper's "angle changes").
+
+The decision vector (the paper's 10 NSGA-II variables, design.md §3): for each FIS, in this
+order, span of input 1, span of input 2, span of output, σ/spacing ratio of the inputs, σ/spacing
+ratio of the output. :data:`VARIABLES` names them with their bounds, in one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+IN_LABELS = ("NB", "NM", "NS", "ZE", "PS", "PM", "PB")
+OUT_LABELS = ("NB", "N2XL", "NXL", "NL", "NM", "NS", "ZE", "PS", "PM", "PL", "PXL", "P2XL", "PB")
+N_IN = len(IN_LABELS)
+N_OUT = len(OUT_LABELS)
+
+
+def diagonal_rules() -> np.ndarray:
+    """The 7×7 rule table: ``rules[i, j]`` = output set index (0…12) for input sets i, j."""
+    i = np.arange(N_IN)
+    return (i[:, None] - 3) + (i[None, :] - 3) + 6
+
+
+#: The 20 rules printed in the paper's Table 1, in its order (TVC FIS: if ḣ is A and γ is B then
+#: U_TVC is C).
+TABLE1 = (
+    ("NB", "NS", "NXL"), ("NB", "NM", "N2XL"), ("NB", "NB", "NB"), ("PM", "PS", "PL"),
+    ("PM", "PM", "PXL"), ("PM", "PB", "P2XL"), ("PM", "NS", "PS"), ("PM", "NM", "ZE"),
+    ("PM", "NB", "NS"), ("NM", "PS", "NS"), ("NM", "PM", "ZE"), ("NM", "PB", "PS"),
+    ("NM", "NS", "NL"), ("NM", "NM", "NXL"), ("NM", "NB", "N2XL"), ("PS", "NS", "ZE"),
+    ("PS", "NM", "NS"), ("PS", "PS", "PM"), ("PS", "PM", "PL"), ("PS", "PB", "PXL"),
+)
+
+
+@dataclass(frozen=True)
+class FisDef:
+    """One FIS: names and units of its variables, its rule table, its universe resolution."""
+
+    name: str
+    inputs: tuple[str, str]
+    output: str
+    rules: np.ndarray
+    n_points_in: int = 201
+    n_points_out: int = 201
+
+
+TVC = FisDef("tvc", ("hdot_dev_mps", "gamma_dev_deg"), "tvc_delta_deg", diagonal_rules())
+ELEVATOR = FisDef("elevator", ("gamma_dev_deg", "alpha_dev_deg"), "elevator_delta_deg",
+                  diagonal_rules())
+SYSTEMS = (TVC, ELEVATOR)
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One decision variable: name, bounds and the hand-tuned default."""
+
+    name: str
+    lower: float
+    upper: float
+    default: float
+    doc: str
+
+
+#: The 10 decision variables, in vector order, with their bounds (the one place they are set).
+VARIABLES = (
+    Variable("tvc_in1_span_mps", 0.5, 10.0, 3.0, "TVC FIS: span of ḣ deviation [m/s]"),
+    Variable("tvc_in2_span_deg", 0.5, 10.0, 3.0, "TVC FIS: span of γ deviation [deg]"),
+    Variable("tvc_out_span_deg", 1.0, 15.0, 15.0, "TVC FIS: span of ΔδT [deg]"),
+    Variable("tvc_in_sigma_ratio", 0.2, 1.5, 0.6, "TVC FIS: input σ / set spacing"),
+    Variable("tvc_out_sigma_ratio", 0.2, 1.5, 0.6, "TVC FIS: output σ / set spacing"),
+    Variable("ele_in1_span_deg", 0.5, 10.0, 3.0, "elevator FIS: span of γ deviation [deg]"),
+    Variable("ele_in2_span_deg", 0.5, 10.0, 3.0, "elevator FIS: span of α deviation [deg]"),
+    Variable("ele_out_span_deg", 1.0, 20.0, 6.0, "elevator FIS: span of Δδe [deg]"),
+    Variable("ele_in_sigma_ratio", 0.2, 1.5, 0.6, "elevator FIS: input σ / set spacing"),
+    Variable("ele_out_sigma_ratio", 0.2, 1.5, 0.6, "elevator FIS: output σ / set spacing"),
+)
+NAMES = tuple(v.name for v in VARIABLES)
+LOWER = np.array([v.lower for v in VARIABLES])
+UPPER = np.array([v.upper for v in VARIABLES])
+DEFAULT = np.array([v.default for v in VARIABLES])
+
+
+def check_vector(x: np.ndarray) -> np.ndarray:
+    """``x`` as a float array of shape (n, 10) (or (10,) → (1, 10)); ValueError when outside
+    the bounds or not finite, naming the variable."""
+    a = np.atleast_2d(np.asarray(x, dtype=float))
+    if a.shape[1] != len(VARIABLES):
+        raise ValueError(f"expected {len(VARIABLES)} fuzzy parameters, got {a.shape[1]}")
+    for k, v in enumerate(VARIABLES):
+        col = a[:, k]
+        if not np.all(np.isfinite(col)):
+            raise ValueError(f"{v.name}: must be a finite number (got {col.tolist()})")
+        if np.any(col < v.lower) or np.any(col > v.upper):
+            raise ValueError(f"{v.name}: must lie in [{v.lower}, {v.upper}] (got {col.tolist()})")
+    return a
+
+
+@dataclass(frozen=True)
+class Sampled:
+    """The sampled sets of one FIS for n parameter rows (what both backends evaluate).
+
+    ``u1, u2`` (n × P_in) and ``uo`` (n × P_out) are the universes (``np.linspace``); ``mf1, mf2``
+    (n × 7 × P_in) and ``mfo`` (n × 13 × P_out) the membership samples, computed with exactly
+    scikit-fuzzy's ``gaussmf`` expression so both backends see identical numbers.
+    """
+
+    fis: FisDef
+    u1: np.ndarray
+    u2: np.ndarray
+    uo: np.ndarray
+    mf1: np.ndarray
+    mf2: np.ndarray
+    mfo: np.ndarray
+    centers1: np.ndarray
+    centers2: np.ndarray
+    centerso: np.ndarray
+    sigma1: np.ndarray
+    sigma2: np.ndarray
+    sigmao: np.ndarray
+
+
+def gaussmf(x: np.ndarray, mean: float, sigma: float) -> np.ndarray:
+    """Eq. (7), μ = exp(−(x − c)² / (2σ²)), written exactly as ``skfuzzy.gaussmf``."""
+    return np.exp(-((x - mean) ** 2.0) / (2 * sigma**2.0))
+
+
+def _variable(span: float, n_sets: int, ratio: float, n_points: int
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    u = np.linspace(-span, span, n_points)
+    half = (n_sets - 1) // 2
+    spacing = span / half
+    centers = np.array([spacing * k for k in range(-half, half + 1)])
+    sigma = ratio * spacing
+    mf = np.stack([gaussmf(u, c, sigma) for c in centers])
+    return u, mf, centers, sigma
+
+
+def split(x: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-FIS parameter columns of a (n × 10) vector batch: name → (n × 5) block."""
+    return {"tvc": x[:, 0:5], "elevator": x[:, 5:10]}
+
+
+def sample(fis: FisDef, block: np.ndarray) -> Sampled:
+    """Sample ``fis`` for every row of ``block`` (n × 5: span1, span2, span_out, r_in, r_out)."""
+    rows = [(_variable(b[0], N_IN, b[3], fis.n_points_in),
+             _variable(b[1], N_IN, b[3], fis.n_points_in),
+             _variable(b[2], N_OUT, b[4], fis.n_points_out)) for b in np.atleast_2d(block)]
+
+    def stack(v: int, k: int) -> np.ndarray:
+        return np.ascontiguousarray(np.stack([r[v][k] for r in rows]))
+
+    return Sampled(fis=fis, u1=stack(0, 0), u2=stack(1, 0), uo=stack(2, 0),
+                   mf1=stack(0, 1), mf2=stack(1, 1), mfo=stack(2, 1),
+                   centers1=stack(0, 2), centers2=stack(1, 2), centerso=stack(2, 2),
+                   sigma1=np.array([r[0][3] for r in rows]),
+                   sigma2=np.array([r[1][3] for r in rows]),
+                   sigmao=np.array([r[2][3] for r in rows]))
