@@ -35,7 +35,7 @@ class Autothrottle:
         self.ki = ki_per_m
         self.reset(np.zeros((0, len(sig.CMD))))
 
-    def reset(self, trim: np.ndarray) -> None:
+    def reset(self, trim: np.ndarray, alpha_trim: np.ndarray | None = None) -> None:
         """Zero the integrator; remember the trim throttle."""
         self._trim = np.ascontiguousarray(trim[:, sig.THROTTLE])
         self._integ = np.zeros(len(trim))

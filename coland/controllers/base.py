@@ -2,7 +2,9 @@
 
 A controller is stepped at its own rate (a divisor of the base rate, checked by the harness)
 with the batched state ``X`` and reference ``R`` of all agents, and writes the command columns it
-owns into ``U`` in place. ``reset`` is given the number of agents and their trim commands.
+owns into ``U`` in place. ``reset`` is given the agents' trim commands and trim angles of attack.
+A controller with a ``telemetry()`` method (n_agents × k values) and a ``TELEMETRY`` tuple of
+k column names gets those columns logged.
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ CMD_UPPER[sig.THROTTLE] = 1.0
 class Controller(Protocol):
     """A batched controller: owns some columns of the command matrix."""
 
-    def reset(self, trim: np.ndarray) -> None:
-        """Start a run; ``trim`` is the (n_agents × len(CMD)) trim command matrix."""
+    def reset(self, trim: np.ndarray, alpha_trim: np.ndarray | None = None) -> None:
+        """Start a run; ``trim`` is the (n_agents × len(CMD)) trim command matrix,
+        ``alpha_trim`` the agents' trim angles of attack [rad]."""
 
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write this controller's command columns of ``U`` from state ``X``, reference ``R``."""

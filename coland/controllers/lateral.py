@@ -40,7 +40,7 @@ class LateralHold:
         self.phi_lim = math.radians(phi_cmd_limit_deg)
         self.reset(np.zeros((0, len(sig.CMD))))
 
-    def reset(self, trim: np.ndarray) -> None:
+    def reset(self, trim: np.ndarray, alpha_trim: np.ndarray | None = None) -> None:
         """Remember the trim aileron and rudder (zero for a symmetric aircraft)."""
         self._trim_a = np.ascontiguousarray(trim[:, sig.AILERON])
         self._trim_r = np.ascontiguousarray(trim[:, sig.RUDDER])

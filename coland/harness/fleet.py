@@ -30,7 +30,7 @@ from ..controllers.jit import kernel
 from .fdm import EXTRA, Aircraft, BatchIO
 from .fdm import E as XE
 from .scenario import Scenario
-from .telemetry import TelemetryLog
+from .telemetry import EXTRA_COLUMNS, TelemetryLog
 from .termination import (
     ENVELOPE_REASONS,
     FLYING,
@@ -107,8 +107,8 @@ class Fleet:
 
 @kernel
 def _record(buf: np.ndarray, n: int, tick: int, rows: np.ndarray, X: np.ndarray,
-            XEm: np.ndarray, R: np.ndarray) -> None:
-    ns, ne, nr = X.shape[1], XEm.shape[1], R.shape[1]
+            XEm: np.ndarray, R: np.ndarray, G: np.ndarray) -> None:
+    ns, ne, nr, ng = X.shape[1], XEm.shape[1], R.shape[1], G.shape[1]
     for j in range(rows.shape[0]):
         i = rows[j]
         b = buf[n + j]
@@ -120,6 +120,25 @@ def _record(buf: np.ndarray, n: int, tick: int, rows: np.ndarray, X: np.ndarray,
             b[2 + ns + k] = XEm[i, k]
         for k in range(nr):
             b[2 + ns + ne + k] = R[i, k]
+        for k in range(ng):
+            b[2 + ns + ne + nr + k] = G[i, k]
+
+
+def _probes(controllers: Sequence[Controller]) -> list[tuple[object, list[int], list[int]]]:
+    """(controller, its telemetry indices, their columns in EXTRA_COLUMNS) per contributor."""
+    out = []
+    for c in controllers:
+        names = getattr(c, "TELEMETRY", ())
+        pairs = [(k, EXTRA_COLUMNS.index(nm)) for k, nm in enumerate(names)
+                 if nm in EXTRA_COLUMNS]
+        if pairs:
+            out.append((c, [k for k, _ in pairs], [j for _, j in pairs]))
+    return out
+
+
+def _probe(probes: list[tuple[object, list[int], list[int]]], G: np.ndarray) -> None:
+    for c, src, dst in probes:
+        G[:, dst] = c.telemetry()[:, src]
 
 
 class _Recorder:
@@ -130,31 +149,33 @@ class _Recorder:
     """
 
     def __init__(self, n_agents: int, capacity: int) -> None:
-        self._w = 2 + len(sig.STATE) + len(EXTRA) + len(sig.REF)
+        self._w = 2 + len(sig.STATE) + len(EXTRA) + len(sig.REF) + len(EXTRA_COLUMNS)
         self._buf = np.empty((max(capacity, 16), self._w))
         self._n = 0
         self._final: dict[int, str] = {}
 
     def add(self, tick: int, rows: np.ndarray, X: np.ndarray, XEm: np.ndarray,
-            R: np.ndarray) -> None:
+            R: np.ndarray, G: np.ndarray) -> None:
         k = len(rows)
         if self._n + k > len(self._buf):
             self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
-        _record(self._buf, self._n, tick, rows, X, XEm, R)
+        _record(self._buf, self._n, tick, rows, X, XEm, R, G)
         self._n += k
 
     def add_final(self, tick: int, i: int, X: np.ndarray, XEm: np.ndarray, R: np.ndarray,
-                  reason: str) -> None:
+                  G: np.ndarray, reason: str) -> None:
         self._final[self._n] = reason
-        self.add(tick, np.array([i], dtype=np.intp), X, XEm, R)
+        self.add(tick, np.array([i], dtype=np.intp), X, XEm, R, G)
 
     def emit(self, log: TelemetryLog, dt_s: float) -> None:
         """Append every recorded row to ``log`` in one call."""
         b = self._buf[:self._n]
         ns, ne = len(sig.STATE), len(EXTRA)
+        nr = len(sig.REF)
         x = b[:, 2:2 + ns]
         e = b[:, 2 + ns:2 + ns + ne]
-        r = b[:, 2 + ns + ne:]
+        r = b[:, 2 + ns + ne:2 + ns + ne + nr]
+        g = b[:, 2 + ns + ne + nr:]
         ticks = b[:, 0].astype(np.int64)
         status = [FLYING] * self._n
         for row, reason in self._final.items():
@@ -171,6 +192,7 @@ class _Recorder:
             "hdot_ref_mps": r[:, sig.HDOT_REF], "wow": e[:, XE["wow_main"]].astype(np.int64),
             "J1_cum": e[:, XE["J1_rad2s"]] * RAD2_TO_DEG2,
             "J2_cum": e[:, XE["J2_rad2s"]] * RAD2_TO_DEG2,
+            **{name: g[:, k] for k, name in enumerate(EXTRA_COLUMNS) if name in log.columns},
         }, status)
 
 
@@ -191,8 +213,11 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
     io.read_state(X)
     U = T.copy()
     stack.reference.reset(X)
+    alpha_trim = np.radians([tp.alpha_deg for tp in trims])
     for c in stack.controllers:
-        c.reset(T)
+        c.reset(T, alpha_trim)
+    probes = _probes(stack.controllers)
+    G = np.full((n, len(EXTRA_COLUMNS)), np.nan)
     R = stack.reference.reference(X, 0.0)
     status = [FLYING] * n
     end_tick = [sc.n_ticks] * n
@@ -206,7 +231,8 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
         end_tick[i] = tick
         if rec is not None:
             BatchIO(agents, [i]).read_extra(XEm)
-            rec.add_final(tick, i, X, XEm, R, reason)
+            _probe(probes, G)
+            rec.add_final(tick, i, X, XEm, R, G, reason)
 
     for tick in range(sc.n_ticks + 1):
         if tick % cdiv == 0:
@@ -227,7 +253,8 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
             if tick % cdiv:
                 io.read_state(X)  # between controller ticks: commands and reference are held
             io.read_extra(XEm)
-            rec.add(tick, io.rows, X, XEm, R)
+            _probe(probes, G)
+            rec.add(tick, io.rows, X, XEm, R, G)
         if tick == sc.n_ticks:
             break
         for run in io.steppers:

@@ -34,7 +34,7 @@ from .metrics import compute_metrics
 from .rundir import RunDir, default_run_dir, partial_path, write_json
 from .scenario import Scenario, ScenarioError, load_scenario
 from .stack import build_stack
-from .telemetry import TelemetryLog, write_csv
+from .telemetry import EXTRA_COLUMNS, TelemetryLog, write_csv
 
 DEFAULT_RUNS_ROOT = Path("runs")
 
@@ -92,7 +92,7 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
     if write and out is not None and (Path(out).exists() or partial_path(Path(out)).exists()):
         raise FileExistsError(f"{out}: run folder already exists (choose another --out)")
     stack = build_stack(sc)
-    log = TelemetryLog(sc.agent_ids)
+    log = TelemetryLog(sc.agent_ids, extra_columns=EXTRA_COLUMNS)
     t0 = time.perf_counter()
     outcome = fly(fleet, sc, stack, log)
     wall = time.perf_counter() - t0

@@ -26,6 +26,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ..controllers.fuzzy.spec import VARIABLES
+
 SHIPPED = ("scenario1", "scenario2")
 
 
@@ -119,7 +121,55 @@ class LateralGains:
     phi_cmd_limit_deg: float = _f(15.0, lo=0.0, hi=60.0)
 
 
-LONGITUDINAL = ("pid",)
+def _fuzzy_params_class() -> type:
+    """Frozen dataclass of the 10 fuzzy decision variables, bounds and defaults from
+    ``controllers.fuzzy.spec.VARIABLES`` (the one place they are defined)."""
+    return dataclasses.make_dataclass(
+        "FuzzyParams",
+        [(v.name, float, field(default=v.default, metadata=_rng(v.lower, v.upper, doc=v.doc)))
+         for v in VARIABLES],
+        frozen=True)
+
+
+FuzzyParams = _fuzzy_params_class()
+FuzzyParams.__doc__ = "The 10 fuzzy-set parameters (spec.VARIABLES), each within its bounds."
+FuzzyParams.__module__ = __name__
+
+
+def params_vector(p: Any) -> list[float]:
+    """The decision vector (spec order) of a :data:`FuzzyParams`."""
+    return [getattr(p, v.name) for v in VARIABLES]
+
+
+def params_from_vector(x: Any) -> Any:
+    """A :data:`FuzzyParams` from a decision vector (spec order); ScenarioError when out of
+    bounds or not finite."""
+    vals = [float(v) for v in x]
+    if len(vals) != len(VARIABLES):
+        raise ScenarioError(f"expected {len(VARIABLES)} fuzzy parameters, got {len(vals)}")
+    p = FuzzyParams(**{v.name: val for v, val in zip(VARIABLES, vals, strict=True)})
+    errors = _validate(p, "controller.fuzzy.params.")
+    if errors:
+        raise ScenarioError("; ".join(errors))
+    return p
+
+
+@dataclass(frozen=True)
+class FuzzyConfig:
+    """The fuzzy control allocator: outer altitude loop (as the baseline's) and the FIS sets.
+
+    γ_cmd = γ_ref + k_h (h_ref − h), clipped to ±gamma_cmd_limit_deg; the FIS inputs are the
+    deviations from it (``controllers/fuzzy/spec.py``). ``backend``: ``fast`` (compiled,
+    default) or ``skfuzzy`` (the reference implementation, ~10⁴× slower).
+    """
+
+    k_h_degpm: float = _f(0.15, lo=0.0, hi=10.0)
+    gamma_cmd_limit_deg: float = _f(4.0, lo=0.0, hi=30.0, lo_open=True)
+    backend: str = field(default="fast", metadata={"choices": ("fast", "skfuzzy")})
+    params: FuzzyParams = field(default_factory=FuzzyParams)  # type: ignore[valid-type]
+
+
+LONGITUDINAL = ("pid", "fuzzy")
 
 
 @dataclass(frozen=True)
@@ -129,6 +179,7 @@ class ControllerConfig:
     longitudinal: str = field(default="pid", metadata={"choices": LONGITUDINAL})
     rate_divisor: int = _f(3, lo=1, hi=1000)
     pid: PidGains = field(default_factory=PidGains)
+    fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
     autothrottle: AutothrottleGains = field(default_factory=AutothrottleGains)
     lateral: LateralGains = field(default_factory=LateralGains)
 

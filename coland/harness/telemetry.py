@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..controllers.fuzzy.allocator import FIS_COLUMNS
+
 COLUMNS: tuple[str, ...] = (
     "tick",
     "time_s",
@@ -75,6 +77,18 @@ UNITS: dict[str, str] = {
     "status": "'flying' while flying; the agent's last row holds its termination reason [-]",
 }
 """Short description and unit of every core column (for documentation)."""
+
+#: Extra float columns every coland run writes (after ``J2_cum``): the fuzzy allocator's crisp
+#: FIS inputs (in the FIS's own units) and outputs before saturation; NaN when the baseline flies.
+EXTRA_COLUMNS: tuple[str, ...] = FIS_COLUMNS
+UNITS.update({
+    "fis_tvc_in1": "TVC FIS input 1: hdot - hdot_cmd [m/s]",
+    "fis_tvc_in2": "TVC FIS input 2: gamma - gamma_cmd [deg]",
+    "fis_tvc_out_deg": "TVC FIS output: TVC increment before saturation [deg]",
+    "fis_ele_in1": "elevator FIS input 1: gamma - gamma_cmd [deg]",
+    "fis_ele_in2": "elevator FIS input 2: alpha - alpha_trim [deg]",
+    "fis_ele_out_deg": "elevator FIS output: elevator increment before saturation [deg]",
+})
 
 INT_COLUMNS: tuple[str, ...] = ("tick", "wow")
 STR_COLUMNS: tuple[str, ...] = ("agent", "status")

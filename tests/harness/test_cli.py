@@ -117,8 +117,8 @@ def test_bad_input_in_process_exit_code_and_single_line():
     res = CliRunner().invoke(cli.main, ["run", "scenario1", "--controller", "nosuch"])
     assert res.exit_code == 2, f"exit 2 in process: {res.output}"
     assert res.stderr.strip().splitlines() == [
-        "coland: error: scenario 'scenario1': controller.longitudinal: must be one of pid "
-        "(got 'nosuch')"], "one line: program, field, expected, found"
+        "coland: error: scenario 'scenario1': controller.longitudinal: must be one of pid, "
+        "fuzzy (got 'nosuch')"], "one line: program, field, expected, found"
     assert res.stdout == "", "nothing on stdout"
 
 

@@ -8,6 +8,7 @@ import pytest
 
 from coland.harness.telemetry import (
     COLUMNS,
+    EXTRA_COLUMNS,
     UNITS,
     TelemetryError,
     TelemetryLog,
@@ -62,7 +63,8 @@ def test_columns_are_the_specified_schema_in_order():
 
 
 def test_every_column_has_a_unit_description_with_brackets():
-    assert set(UNITS) == set(COLUMNS), "UNITS must describe exactly the core columns"
+    assert set(UNITS) == set(COLUMNS) | set(EXTRA_COLUMNS), (
+        "UNITS must describe exactly the core columns and the extra (FIS) columns")
     no_unit = [c for c, text in UNITS.items() if "[" not in text]
     assert not no_unit, f"descriptions without a [unit]: {no_unit}"
 
