@@ -253,7 +253,7 @@ def _check_block(fis: spec.FisDef, block: np.ndarray) -> np.ndarray:
     for v, value in zip(_variables(fis), b, strict=True):
         if not (math.isfinite(value) and v.lower <= value <= v.upper):
             raise ValueError(f"{v.name}: must be a finite number in [{v.lower}, {v.upper}] "
-                             f"(got {value!r})")
+                             f"(got {float(value)!r})")
     return b
 
 
@@ -401,8 +401,8 @@ def _parse(text: str) -> tuple[spec.FisDef, np.ndarray]:
         _recovered_block(fis, (in1, in2, out))
     for v, value in zip(_variables(fis), block, strict=True):
         if not v.lower <= value <= v.upper:
-            raise FisFormatError(f"{v.name} = {value!r} (from the sets) is outside the bounds "
-                                 f"[{v.lower}, {v.upper}] of spec.VARIABLES")
+            raise FisFormatError(f"{v.name} = {float(value)!r} (from the sets) is outside the "
+                                 f"bounds [{v.lower}, {v.upper}] of spec.VARIABLES")
     return fis, block
 
 
@@ -420,7 +420,8 @@ def _parse_system(entries: list[_Entry], start: int) -> spec.FisDef:
         else:
             got = _number(e.value, e, f"[System] {key}")
         if got != want:
-            raise _fail(e.line, f"[System] {key}: expected {want!r}, got {got!r}")
+            shown = repr(got) if isinstance(want, str) else e.value
+            raise _fail(e.line, f"[System] {key}: expected {want!r}, got {shown}")
     return systems[name]
 
 
@@ -537,18 +538,20 @@ def _exact_block(fis: spec.FisDef, comment: list[tuple[int, float]],
                  variables: tuple[_Var, _Var, _Var]) -> np.ndarray:
     """The comment's block, after checking that it reproduces the file's sets bit for bit."""
     block = np.array([v for _, v in comment])
+    want = block.tolist()  # Python floats, for messages
     names = _names(fis)
-    hint = f"; the sets were edited: delete the % {_PARAM_TAG} lines to import them as they are"
+    hint = (f"; the sets and the {_PARAM_TAG} lines disagree (edited by hand?): delete the "
+            f"% {_PARAM_TAG} lines to import the sets as they are")
     for k, var in enumerate(variables):
         if var.span != block[k]:
             raise _fail(var.range_line, f"[{var.section}] Range: span {var.span!r} differs from "
-                                        f"{_PARAM_TAG} {names[k]} = {block[k]!r} (line "
+                                        f"{_PARAM_TAG} {names[k]} = {want[k]!r} (line "
                                         f"{comment[k][0]}){hint}")
     for var, (centers, sigma) in zip(variables, _sampled_sets(fis, block), strict=True):
         for m, (line, c, sg) in enumerate(var.sets):
             if sg != sigma or c != centers[m]:
                 raise _fail(line, f"[{var.section}] MF{m + 1}: [sigma center] = [{sg!r} {c!r}] "
-                                  f"differs from the [{sigma!r} {centers[m]!r}] that the "
+                                  f"differs from the [{sigma!r} {float(centers[m])!r}] that the "
                                   f"{_PARAM_TAG} lines give{hint}")
     return block
 
