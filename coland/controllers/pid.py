@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from . import signals as sig
+from .base import TrimSchedule
 from .jit import kernel
 
 _I_LIMIT_RAD = math.radians(10.0)
@@ -48,7 +49,7 @@ class PidLongitudinal:
         self.i_lim = _I_LIMIT_RAD / ki_gamma_ps if ki_gamma_ps > 0 else 0.0
         self.reset(np.zeros((0, len(sig.CMD))))
 
-    def reset(self, trim: np.ndarray, alpha_trim: np.ndarray | None = None) -> None:
+    def reset(self, trim: np.ndarray, schedule: TrimSchedule | None = None) -> None:
         """Zero the integrators; remember the trim elevator and TVC."""
         self._trim_e = np.ascontiguousarray(trim[:, sig.ELEVATOR])
         self._trim_t = np.ascontiguousarray(trim[:, sig.TVC])

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers import signals as sig
-from ..controllers.base import Controller, clip_kernel
+from ..controllers.base import Controller, TrimSchedule, clip_kernel
 from ..controllers.jit import kernel
 from .fdm import EXTRA, Aircraft, BatchIO
 from .fdm import E as XE
@@ -141,6 +141,28 @@ def _probe(probes: list[tuple[object, list[int], list[int]]], G: np.ndarray) -> 
         G[:, dst] = c.telemetry()[:, src]
 
 
+SCHEDULE_STEP_M = 25.0
+SCHEDULE_MIN_M = 2.0
+
+
+def trim_schedule(sc: Scenario) -> TrimSchedule:
+    """JSBSim trim every 25 m from 2 m up to each agent's IC height (its speed and γ).
+
+    Trim points are cached per process, so a fleet that flies the same scenario again pays for
+    them once.
+    """
+    top = max(a.altitude_m for a in sc.agents)
+    h = np.arange(SCHEDULE_MIN_M, top + SCHEDULE_STEP_M, SCHEDULE_STEP_M)
+    n = len(sc.agents)
+    de, al, th = (np.zeros((n, len(h))) for _ in range(3))
+    for i, a in enumerate(sc.agents):
+        for k, hk in enumerate(h):
+            tp = trim_point(sc.aircraft, float(hk), a.speed_mps, a.gamma_deg,
+                            sc.ground_elevation_m)
+            de[i, k], al[i, k], th[i, k] = tp.elevator_rad, math.radians(tp.alpha_deg), tp.throttle
+    return TrimSchedule(h_m=h, elevator_rad=de, alpha_rad=al, throttle=th)
+
+
 class _Recorder:
     """Raw SI rows (tick, agent, X, extras, R) in a growing preallocated array.
 
@@ -213,9 +235,9 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
     io.read_state(X)
     U = T.copy()
     stack.reference.reset(X)
-    alpha_trim = np.radians([tp.alpha_deg for tp in trims])
+    schedule = trim_schedule(sc)
     for c in stack.controllers:
-        c.reset(T, alpha_trim)
+        c.reset(T, schedule)
     probes = _probes(stack.controllers)
     G = np.full((n, len(EXTRA_COLUMNS)), np.nan)
     R = stack.reference.reference(X, 0.0)
