@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from . import signals as sig
-from .base import TrimSchedule
 from .jit import kernel
 
 
@@ -36,7 +35,7 @@ class Autothrottle:
         self.ki = ki_per_m
         self.reset(np.zeros((0, len(sig.CMD))))
 
-    def reset(self, trim: np.ndarray, schedule: TrimSchedule | None = None) -> None:
+    def reset(self, trim: np.ndarray) -> None:
         """Zero the integrator; remember the trim throttle."""
         self._trim = np.ascontiguousarray(trim[:, sig.THROTTLE])
         self._integ = np.zeros(len(trim))

@@ -2,7 +2,8 @@
 
 A controller is stepped at its own rate (a divisor of the base rate, checked by the harness)
 with the batched state ``X`` and reference ``R`` of all agents, and writes the command columns it
-owns into ``U`` in place. ``reset`` is given the agents' trim commands and their trim schedule.
+owns into ``U`` in place. ``reset`` is given the agents' trim commands at the initial condition;
+the equilibrium at the current height comes with the reference (``signals.ELEV_TRIM``, ...).
 A controller with a ``telemetry()`` method (n_agents × k values) and a ``TELEMETRY`` tuple of
 k column names gets those columns logged.
 """
@@ -10,7 +11,6 @@ k column names gets those columns logged.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -26,26 +26,11 @@ CMD_UPPER = -CMD_LOWER
 CMD_UPPER[sig.THROTTLE] = 1.0
 
 
-@dataclass(frozen=True)
-class TrimSchedule:
-    """JSBSim's trim along the descent, per agent, for gain/trim scheduling.
-
-    ``h_m`` (k,) ascending heights; ``elevator_rad``, ``alpha_rad``, ``throttle`` (n_agents × k)
-    the trim at each height for the agent's own speed and flight-path angle.
-    """
-
-    h_m: np.ndarray
-    elevator_rad: np.ndarray
-    alpha_rad: np.ndarray
-    throttle: np.ndarray
-
-
 class Controller(Protocol):
     """A batched controller: owns some columns of the command matrix."""
 
-    def reset(self, trim: np.ndarray, schedule: TrimSchedule | None = None) -> None:
-        """Start a run; ``trim`` is the (n_agents × len(CMD)) trim command matrix at the initial
-        condition, ``schedule`` the trim along the descent."""
+    def reset(self, trim: np.ndarray) -> None:
+        """Start a run; ``trim`` is the (n_agents × len(CMD)) trim command matrix at the IC."""
 
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write this controller's command columns of ``U`` from state ``X``, reference ``R``."""

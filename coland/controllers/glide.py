@@ -1,8 +1,9 @@
 """Descent reference of the foundation: each agent holds the straight glide slope from its IC.
 
 h_ref(x) = max(h0 + tan γ · (x − x0), 0), ḣ_ref = V_ref sin γ while h_ref > 0; γ_ref = γ;
-the lane (y_ref) and heading (ψ_ref) are the agent's initial ones. No coordination and no flare:
-that is the next layer (the paper's eqs. 11–12).
+the lane (y_ref) and heading (ψ_ref) are the agent's initial ones; the trim elevator and α at the
+agent's current height come from its trim schedule. No coordination and no flare: that is the
+next layer (the paper's eqs. 11–12).
 """
 
 from __future__ import annotations
@@ -13,16 +14,20 @@ import numpy as np
 
 from . import signals as sig
 from .jit import kernel
+from .trim_schedule import TrimSchedule, lookup
 
 
 @kernel
 def glide_kernel(X: np.ndarray, R: np.ndarray, h0: np.ndarray, x0: np.ndarray, tan_g: float,
-                 hdot_ref: float) -> None:
-    """Altitude and sink-rate reference columns of ``R`` for every row."""
+                 hdot_ref: float, lo: np.ndarray, step: np.ndarray, count: np.ndarray,
+                 elev: np.ndarray, alpha: np.ndarray) -> None:
+    """Altitude, sink-rate and trim reference columns of ``R`` for every row."""
     for i in range(X.shape[0]):
         h = max(h0[i] + tan_g * (X[i, sig.X_] - x0[i]), 0.0)
         R[i, sig.H_REF] = h
         R[i, sig.HDOT_REF] = hdot_ref if h > 0.0 else 0.0
+        R[i, sig.ELEV_TRIM] = lookup(lo, step, count, elev, i, X[i, sig.H])
+        R[i, sig.ALPHA_TRIM] = lookup(lo, step, count, alpha, i, X[i, sig.H])
 
 
 class GlideSlope:
@@ -32,8 +37,9 @@ class GlideSlope:
         self.gamma = math.radians(gamma_deg)
         self.speed = speed_mps
 
-    def reset(self, X0: np.ndarray) -> None:
-        """Anchor each agent's glide at its initial state ``X0`` (one row per agent)."""
+    def reset(self, X0: np.ndarray, schedule: TrimSchedule) -> None:
+        """Anchor each agent's glide at its initial state ``X0``; keep its trim schedule."""
+        self._s = schedule
         self._h0 = X0[:, sig.H].copy()
         self._x0 = X0[:, sig.X_].copy()
         self._R = np.zeros((len(X0), len(sig.REF)))
@@ -44,6 +50,8 @@ class GlideSlope:
 
     def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:
         """Reference matrix (layout ``signals.REF``) for the current state (reused array)."""
+        s = self._s
         glide_kernel(X, self._R, self._h0, self._x0, math.tan(self.gamma),
-                     self.speed * math.sin(self.gamma))
+                     self.speed * math.sin(self.gamma), s.lo_m, s.step_m, s.count,
+                     s.elevator_rad, s.alpha_rad)
         return self._R

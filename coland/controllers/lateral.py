@@ -12,7 +12,6 @@ import math
 import numpy as np
 
 from . import signals as sig
-from .base import TrimSchedule
 from .jit import kernel
 
 _PSI_CMD_LIMIT = math.radians(20.0)
@@ -41,7 +40,7 @@ class LateralHold:
         self.phi_lim = math.radians(phi_cmd_limit_deg)
         self.reset(np.zeros((0, len(sig.CMD))))
 
-    def reset(self, trim: np.ndarray, schedule: TrimSchedule | None = None) -> None:
+    def reset(self, trim: np.ndarray) -> None:
         """Remember the trim aileron and rudder (zero for a symmetric aircraft)."""
         self._trim_a = np.ascontiguousarray(trim[:, sig.AILERON])
         self._trim_r = np.ascontiguousarray(trim[:, sig.RUDDER])

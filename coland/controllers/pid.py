@@ -3,7 +3,8 @@
 Outer loop: altitude error → flight-path command, γ_cmd = γ_ref + k_h (h_ref − h), clipped to
 ±gamma_cmd_limit. Inner loop: PI on the flight-path error plus pitch-rate damping,
 Δδe = −[k_γ e + k_i ∫e dt] + k_q q with e = γ_cmd − γ (δe > 0 is nose down, so a positive γ
-error needs a negative Δδe). δe = δe_trim + Δδe. The integrator is clamped (anti-windup) so its
+error needs a negative Δδe). δe = δe_trim(h) + Δδe, around the trim at the current height that
+the reference carries (``signals.ELEV_TRIM``). The integrator is clamped (anti-windup) so its
 share never exceeds ±10°. The later fuzzy allocator replaces this through configuration; it stays
 as the baseline for comparison.
 """
@@ -15,16 +16,15 @@ import math
 import numpy as np
 
 from . import signals as sig
-from .base import TrimSchedule
 from .jit import kernel
 
 _I_LIMIT_RAD = math.radians(10.0)
 
 
 @kernel
-def pid_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_e: np.ndarray,
-               trim_t: np.ndarray, integ: np.ndarray, k_h: float, gamma_lim: float,
-               k_gamma: float, ki: float, k_q: float, i_lim: float, dt: float) -> None:
+def pid_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_t: np.ndarray,
+               integ: np.ndarray, k_h: float, gamma_lim: float, k_gamma: float, ki: float,
+               k_q: float, i_lim: float, dt: float) -> None:
     """Elevator (and TVC at trim) columns of ``U`` for every row; updates ``integ`` in place."""
     for i in range(X.shape[0]):
         g_cmd = R[i, sig.GAMMA_REF] + k_h * (R[i, sig.H_REF] - X[i, sig.H])
@@ -32,7 +32,8 @@ def pid_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_e: np.ndarray,
         e = g_cmd - X[i, sig.GAMMA]
         if ki > 0.0:
             integ[i] = min(max(integ[i] + e * dt, -i_lim), i_lim)
-        U[i, sig.ELEVATOR] = trim_e[i] - (k_gamma * e + ki * integ[i]) + k_q * X[i, sig.Q]
+        U[i, sig.ELEVATOR] = (R[i, sig.ELEV_TRIM] - (k_gamma * e + ki * integ[i])
+                              + k_q * X[i, sig.Q])
         U[i, sig.TVC] = trim_t[i]
 
 
@@ -49,13 +50,12 @@ class PidLongitudinal:
         self.i_lim = _I_LIMIT_RAD / ki_gamma_ps if ki_gamma_ps > 0 else 0.0
         self.reset(np.zeros((0, len(sig.CMD))))
 
-    def reset(self, trim: np.ndarray, schedule: TrimSchedule | None = None) -> None:
-        """Zero the integrators; remember the trim elevator and TVC."""
-        self._trim_e = np.ascontiguousarray(trim[:, sig.ELEVATOR])
+    def reset(self, trim: np.ndarray) -> None:
+        """Zero the integrators; remember the trim TVC (the elevator trim comes with R)."""
         self._trim_t = np.ascontiguousarray(trim[:, sig.TVC])
         self._integ = np.zeros(len(trim))
 
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write the elevator (and TVC at trim) columns of ``U``."""
-        pid_kernel(X, R, U, self._trim_e, self._trim_t, self._integ, self.k_h, self.gamma_lim,
+        pid_kernel(X, R, U, self._trim_t, self._integ, self.k_h, self.gamma_lim,
                    self.k_gamma, self.ki, self.k_q, self.i_lim, dt_s)

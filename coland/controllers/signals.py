@@ -4,7 +4,8 @@ Everything is batched over agents: a state matrix ``X`` has one row per agent an
 :data:`STATE`; a reference matrix ``R`` the columns of :data:`REF`; a command matrix ``U`` the
 columns of :data:`CMD`. SI units, angles in rad, deflections absolute (trim included).
 Sign conventions: elevator and TVC positive = nose-down moment; aileron positive = roll right;
-throttle 0..1.
+throttle 0..1. The reference also carries the equilibrium at the agent's current height (trim
+elevator and trim α from the trim schedule): the paper's control signals are *changes* around it.
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ STATE = (
 )
 X_, Y_, H, V, ALPHA, GAMMA, THETA, PHI, PSI, P, Q, R_, HDOT = range(len(STATE))
 
-REF = ("h_ref_m", "hdot_ref_mps", "gamma_ref_rad", "speed_ref_mps", "y_ref_m", "psi_ref_rad")
-H_REF, HDOT_REF, GAMMA_REF, SPEED_REF, Y_REF, PSI_REF = range(len(REF))
+REF = ("h_ref_m", "hdot_ref_mps", "gamma_ref_rad", "speed_ref_mps", "y_ref_m", "psi_ref_rad",
+       "elevator_trim_rad", "alpha_trim_rad")
+H_REF, HDOT_REF, GAMMA_REF, SPEED_REF, Y_REF, PSI_REF, ELEV_TRIM, ALPHA_TRIM = range(len(REF))
 
 CMD = ("elevator_rad", "tvc_rad", "throttle", "aileron_rad", "rudder_rad")
 ELEVATOR, TVC, THROTTLE, AILERON, RUDDER = range(len(CMD))

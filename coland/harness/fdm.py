@@ -149,6 +149,7 @@ class Aircraft:
             self._extra_nodes = [pm.get_node(name, False) for name, _ in _READ_EXTRA]
             self._write_nodes = [pm.get_node(name, True) for name, _ in _WRITE]
             self._contact_node = pm.get_node("fcs/contact-any", False)
+            self._trim_node = pm.get_node("fcs/elevator-trim-rad", False)
             self.run = self._fdm.run
         fdm = self._fdm
         fdm["simulation/randomseed"] = seed
@@ -229,6 +230,7 @@ class BatchIO:
         self._extra = [n for a in sel for n in a._extra_nodes]
         self._write = [n for a in sel for n in a._write_nodes]
         self._contact = [a._contact_node for a in sel]
+        self._trim = [a._trim_node for a in sel]
         self._offset = np.array([a.offset for a in sel]).reshape(len(sel), len(sig.STATE))
         self._no_offset = np.zeros((len(sel), len(EXTRA)))
         self._wscale = np.array([k for _, k in _WRITE])
@@ -249,6 +251,12 @@ class BatchIO:
         """Write the command rows (layout ``controllers.signals.CMD``) of this batch."""
         _pack(U, self.rows, self._wscale, self._wbuf)
         deque(map(_SET, self._write, self._wbuf.tolist()), maxlen=0)
+
+    def write_trim(self, R: np.ndarray) -> None:
+        """Write the reference's elevator trim (``signals.ELEV_TRIM``) to the FCS, where the
+        control effort J1 is integrated from it."""
+        vals = R[self.rows, sig.ELEV_TRIM].tolist()
+        deque(map(_SET, self._trim, vals), maxlen=0)
 
     def any_contact(self) -> bool:
         """True when any agent of the batch touches the ground."""

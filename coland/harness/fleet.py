@@ -10,10 +10,14 @@ One tick, for all agents together (design.md §1), at t = tick · dt:
 5. a telemetry row per active agent is appended (every ``log_divisor`` ticks): the state at t,
    the reference and the commands in force at t (set at the last controller tick);
 6. every active FDM advances one dt; its contact flag is checked at every tick, so touchdown and
-   strikes are caught at the tick they happen (that agent's last row is logged at that tick).
+   strikes are caught at the tick they happen. The agent's last row is its state at the last
+   tick before the contact (kept at every tick below 3 m): after the step that made contact the
+   gear force has already slowed the sink, so that row is the honest touchdown state.
 
-Control effort J1, J2 is integrated in the aircraft's FCS at the full rate (see the aircraft
-XML), so a run with telemetry off flies exactly as one with it on.
+Control effort J1 = ∫(δe − δe_trim)² dt, J2 = ∫(δT − δT_trim)² dt is integrated in the
+aircraft's FCS at the full rate (see the aircraft XML), from the equilibrium at the agent's
+current height (the reference's trim, written to ``fcs/elevator-trim-rad`` at every controller
+tick), so a run with telemetry off flies exactly as one with it on.
 """
 
 from __future__ import annotations
@@ -25,8 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..controllers import signals as sig
-from ..controllers.base import Controller, TrimSchedule, clip_kernel
+from ..controllers.base import Controller, clip_kernel
 from ..controllers.jit import kernel
+from ..controllers.trim_schedule import TrimSchedule
 from .fdm import EXTRA, Aircraft, BatchIO
 from .fdm import E as XE
 from .scenario import Scenario
@@ -48,8 +53,8 @@ RAD2_TO_DEG2 = RAD2DEG * RAD2DEG
 class Reference:
     """What the reference layer looks like: ``reset(X0)``, then ``reference(X, t) -> R``."""
 
-    def reset(self, X0: np.ndarray) -> None:  # pragma: no cover - protocol
-        """Anchor on the initial snapshot."""
+    def reset(self, X0: np.ndarray, schedule: TrimSchedule) -> None:  # pragma: no cover
+        """Anchor on the initial snapshot; keep the agents' trim schedule."""
 
     def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:  # pragma: no cover
         """Reference matrix (layout ``signals.REF``)."""
@@ -141,26 +146,36 @@ def _probe(probes: list[tuple[object, list[int], list[int]]], G: np.ndarray) -> 
         G[:, dst] = c.telemetry()[:, src]
 
 
+NEAR_GROUND_M = 3.0  # below this CG height the state is kept at every tick (touchdown row)
 SCHEDULE_STEP_M = 25.0
 SCHEDULE_MIN_M = 2.0
 
 
 def trim_schedule(sc: Scenario) -> TrimSchedule:
-    """JSBSim trim every 25 m from 2 m up to each agent's IC height (its speed and γ).
+    """JSBSim trim at about every 25 m from 2 m up to each agent's IC height (its speed and γ).
 
-    Trim points are cached per process, so a fleet that flies the same scenario again pays for
-    them once.
+    The top point is the IC height itself, so at the start the schedule equals the IC trim.
+    Trim points are cached per process: a fleet that flies the same scenario again pays once.
     """
-    top = max(a.altitude_m for a in sc.agents)
-    h = np.arange(SCHEDULE_MIN_M, top + SCHEDULE_STEP_M, SCHEDULE_STEP_M)
     n = len(sc.agents)
-    de, al, th = (np.zeros((n, len(h))) for _ in range(3))
-    for i, a in enumerate(sc.agents):
-        for k, hk in enumerate(h):
-            tp = trim_point(sc.aircraft, float(hk), a.speed_mps, a.gamma_deg,
+    counts = [max(2, math.ceil((a.altitude_m - SCHEDULE_MIN_M) / SCHEDULE_STEP_M) + 1)
+              for a in sc.agents]
+    kmax = max(counts)
+    lo = np.full(n, SCHEDULE_MIN_M)
+    step = np.zeros(n)
+    de = np.zeros((n, kmax))
+    al = np.zeros((n, kmax))
+    for i, (a, k) in enumerate(zip(sc.agents, counts, strict=True)):
+        lo[i] = min(SCHEDULE_MIN_M, a.altitude_m)
+        step[i] = (a.altitude_m - lo[i]) / (k - 1) if a.altitude_m > lo[i] else 1.0
+        for j in range(k):
+            h = a.altitude_m if j == k - 1 else lo[i] + step[i] * j
+            tp = trim_point(sc.aircraft, float(h), a.speed_mps, a.gamma_deg,
                             sc.ground_elevation_m)
-            de[i, k], al[i, k], th[i, k] = tp.elevator_rad, math.radians(tp.alpha_deg), tp.throttle
-    return TrimSchedule(h_m=h, elevator_rad=de, alpha_rad=al, throttle=th)
+            de[i, j], al[i, j] = tp.elevator_rad, math.radians(tp.alpha_deg)
+        de[i, k:], al[i, k:] = de[i, k - 1], al[i, k - 1]
+    return TrimSchedule(lo_m=lo, step_m=step, count=np.array(counts, dtype=np.int64),
+                        elevator_rad=de, alpha_rad=al)
 
 
 class _Recorder:
@@ -175,6 +190,7 @@ class _Recorder:
         self._buf = np.empty((max(capacity, 16), self._w))
         self._n = 0
         self._final: dict[int, str] = {}
+        self._block: tuple[int, int, np.ndarray] = (-1, 0, np.zeros(0, dtype=np.intp))
 
     def add(self, tick: int, rows: np.ndarray, X: np.ndarray, XEm: np.ndarray,
             R: np.ndarray, G: np.ndarray) -> None:
@@ -182,12 +198,20 @@ class _Recorder:
         if self._n + k > len(self._buf):
             self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
         _record(self._buf, self._n, tick, rows, X, XEm, R, G)
+        self._block = (tick, self._n, rows)
         self._n += k
 
     def add_final(self, tick: int, i: int, X: np.ndarray, XEm: np.ndarray, R: np.ndarray,
                   G: np.ndarray, reason: str) -> None:
+        one = np.array([i], dtype=np.intp)
+        t0, start, rows = self._block
+        if t0 == tick and i in rows:  # already logged as flying at this tick: that row ends it
+            at = start + int(np.flatnonzero(rows == i)[0])
+            _record(self._buf, at, tick, one, X, XEm, R, G)
+            self._final[at] = reason
+            return
         self._final[self._n] = reason
-        self.add(tick, np.array([i], dtype=np.intp), X, XEm, R, G)
+        self.add(tick, one, X, XEm, R, G)
 
     def emit(self, log: TelemetryLog, dt_s: float) -> None:
         """Append every recorded row to ``log`` in one call."""
@@ -209,6 +233,7 @@ class _Recorder:
             "phi_deg": x[:, sig.PHI] * RAD2DEG, "psi_deg": x[:, sig.PSI] * RAD2DEG,
             "q_degps": x[:, sig.Q] * RAD2DEG, "hdot_mps": x[:, sig.HDOT],
             "nz_g": e[:, XE["nz_g"]], "elevator_deg": e[:, XE["elevator_rad"]] * RAD2DEG,
+            "elevator_trim_deg": r[:, sig.ELEV_TRIM] * RAD2DEG,
             "tvc_deg": e[:, XE["tvc_rad"]] * RAD2DEG, "throttle": e[:, XE["throttle"]],
             "thrust_n": e[:, XE["thrust_n"]], "h_ref_m": r[:, sig.H_REF],
             "hdot_ref_mps": r[:, sig.HDOT_REF], "wow": e[:, XE["wow_main"]].astype(np.int64),
@@ -234,10 +259,9 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
     io = BatchIO(agents, active)
     io.read_state(X)
     U = T.copy()
-    stack.reference.reset(X)
-    schedule = trim_schedule(sc)
+    stack.reference.reset(X, trim_schedule(sc))
     for c in stack.controllers:
-        c.reset(T, schedule)
+        c.reset(T)
     probes = _probes(stack.controllers)
     G = np.full((n, len(EXTRA_COLUMNS)), np.nan)
     R = stack.reference.reference(X, 0.0)
@@ -247,12 +271,17 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
     clearance = np.full(n, np.nan)
     codes = np.zeros(n, dtype=np.int64)
     rec = _Recorder(n, n * (sc.n_ticks // ldiv + 2)) if log is not None else None
+    Xpre = np.zeros_like(X)
+    XEpre = np.zeros_like(XEm)
+    low: list[int] = []
+    near: BatchIO | None = None
 
-    def finish(i: int, tick: int, reason: str) -> None:
+    def finish(i: int, tick: int, reason: str, read: bool = True) -> None:
         status[i] = reason
         end_tick[i] = tick
         if rec is not None:
-            BatchIO(agents, [i]).read_extra(XEm)
+            if read:
+                BatchIO(agents, [i]).read_extra(XEm)
             _probe(probes, G)
             rec.add_final(tick, i, X, XEm, R, G, reason)
 
@@ -271,6 +300,7 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
                 c.step(X, R, U, dt * cdiv)
             clip_kernel(U)
             io.write(U)
+            io.write_trim(R)  # J1, J2 count from the equilibrium at the current height
         if rec is not None and tick % ldiv == 0 and tick < sc.n_ticks:  # last row: finish()
             if tick % cdiv:
                 io.read_state(X)  # between controller ticks: commands and reference are held
@@ -279,6 +309,12 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
             rec.add(tick, io.rows, X, XEm, R, G)
         if tick == sc.n_ticks:
             break
+        if tick % cdiv == 0:  # agents close to the ground: keep their state of every tick
+            low = [i for i in active if X[i, sig.H] < NEAR_GROUND_M]
+            near = BatchIO(agents, low) if low else None
+        if near is not None:
+            near.read_state(Xpre)
+            near.read_extra(XEpre)
         for run in io.steppers:
             run()
         if io.any_contact():
@@ -287,11 +323,21 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
             one.read_state(X)
             one.read_extra(XEm)
             for i in touched:
-                finish(i, tick + 1, classify_contact(X[i], XEm[i], sc.limits.max_sink_rate_mps))
+                if near is not None and i in low:
+                    # classify on the contact flags, but log and measure the last state before
+                    # the wheels touched: after the step the gear force has already acted
+                    reason = classify_contact(Xpre[i], XEm[i], sc.limits.max_sink_rate_mps)
+                    X[i], XEm[i] = Xpre[i], XEpre[i]
+                    finish(i, tick, reason, read=False)
+                else:
+                    reason = classify_contact(X[i], XEm[i], sc.limits.max_sink_rate_mps)
+                    finish(i, tick + 1, reason, read=False)
                 active.remove(i)
             if not active:
                 break
             io = BatchIO(agents, active)
+            low = [i for i in low if i in active]
+            near = BatchIO(agents, low) if low else None
     if active:
         io.read_state(X)  # the final tick need not be a controller tick
     for i in active:

@@ -109,16 +109,21 @@ def test_other_ic_on_a_reused_fleet_does_not_leak_into_the_next_run(tmp_path):
                                   obj="same IC after flying another IC")
 
 
-def test_effort_is_the_full_rate_integral_of_the_deflection_squared():
+def test_effort_is_the_full_rate_integral_of_the_deviation_from_trim_squared():
     sc = load_scenario("scenario1").replace(duration_s=8.0, log_divisor=1)
     sc = sc.replace(agents=(dataclasses.replace(sc.agents[0], theta_deg=7.0),))  # a transient
-    out, df = _fly(sc)
-    trim = out.trims[0].elevator_deg
-    dev2 = (df["elevator_deg"].to_numpy() - trim) ** 2
-    j1 = np.concatenate([[0.0], np.cumsum(0.5 * (dev2[1:] + dev2[:-1]) * sc.dt_s)])
+    _, df = _fly(sc)
+    # FCS step k integrates f_k = (de_k - trim written at tick k-1)^2 by the trapezoid rule
+    el = df["elevator_deg"].to_numpy()
+    trim = df["elevator_trim_deg"].to_numpy()
+    f = np.empty_like(el)
+    f[0] = (el[0] - trim[0]) ** 2
+    f[1:] = (el[1:] - trim[:-1]) ** 2
+    j1 = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * sc.dt_s)])
     assert df["J1_cum"].iloc[-1] > 1.0, "the 1.8° pitch-up transient costs elevator effort"
     np.testing.assert_allclose(df["J1_cum"].to_numpy(), j1, rtol=1e-9, atol=1e-12,
                                err_msg="J1 = trapezoid of (de - de_trim)^2 at 120 Hz, deg^2 s")
+    assert abs(trim[-1] - trim[0]) > 1e-4, "the trim follows the height (it is scheduled)"
 
 
 def test_obstacle_without_avoidance_is_hit_by_the_leader():

@@ -6,11 +6,11 @@ trim + increment is the command, saturated at ±20° by the harness. The flight-
 from the same outer loop as the baseline autopilot, so both controllers track the same
 reference: γ_cmd = γ_ref + k_h (h_ref − h), clipped to ±gamma_cmd_limit, ḣ_cmd = V sin γ_cmd.
 
-Trim is scheduled with height (JSBSim's trim every 25 m along the descent, interpolated): the
-elevator increment is taken around the trim of the current height and α is compared with the
-trim α there. A static fuzzy map has no integrator, so without the schedule the equilibrium's
-drift along the descent (≈0.5° of elevator from 560 m to the ground) would have to be held by a
-standing error.
+Trim is scheduled with height (the reference carries JSBSim's trim at the agent's current
+height, ``controllers/trim_schedule.py``): the elevator increment is taken around that trim and
+α is compared with the trim α there. A static fuzzy map has no integrator, so without the
+schedule the equilibrium's drift along the descent (≈0.5° of elevator from 560 m to the ground)
+would have to be held by a standing error.
 
 Inputs (deviations, state − command; positive = too high, which needs a positive, nose-down
 increment): TVC FIS (ḣ − ḣ_cmd [m/s], γ − γ_cmd [deg]); elevator FIS (γ − γ_cmd [deg],
@@ -25,7 +25,6 @@ import math
 import numpy as np
 
 from .. import signals as sig
-from ..base import TrimSchedule
 from ..jit import kernel
 from . import spec
 from .engine import evaluate
@@ -37,26 +36,9 @@ _RAD2DEG = 180.0 / math.pi
 
 
 @kernel
-def _scheduled(hs: np.ndarray, table: np.ndarray, i: int, h: float) -> float:
-    """Linear interpolation of agent i's row of ``table`` at height h (held beyond the ends)."""
-    k = hs.shape[0]
-    if h <= hs[0]:
-        return table[i, 0]
-    if h >= hs[k - 1]:
-        return table[i, k - 1]
-    j = int((h - hs[0]) / (hs[1] - hs[0]))
-    j = min(max(j, 0), k - 2)
-    t = (h - hs[j]) / (hs[j + 1] - hs[j])
-    return table[i, j] + t * (table[i, j + 1] - table[i, j])
-
-
-@kernel
-def _inputs(X: np.ndarray, R: np.ndarray, hs: np.ndarray, alpha_tab: np.ndarray,
-            elev_tab: np.ndarray, k_h: float, lim: float, F: np.ndarray,
-            trim_e: np.ndarray) -> None:
+def _inputs(X: np.ndarray, R: np.ndarray, k_h: float, lim: float, F: np.ndarray) -> None:
     for i in range(X.shape[0]):
-        trim_e[i] = _scheduled(hs, elev_tab, i, X[i, sig.H])
-        alpha_trim = _scheduled(hs, alpha_tab, i, X[i, sig.H])
+        alpha_trim = R[i, sig.ALPHA_TRIM]
         g_cmd = R[i, sig.GAMMA_REF] + k_h * (R[i, sig.H_REF] - X[i, sig.H])
         g_cmd = min(max(g_cmd, -lim), lim)
         hdot_cmd = X[i, sig.V] * math.sin(g_cmd)
@@ -68,11 +50,11 @@ def _inputs(X: np.ndarray, R: np.ndarray, hs: np.ndarray, alpha_tab: np.ndarray,
 
 
 @kernel
-def _apply(U: np.ndarray, F: np.ndarray, trim_e: np.ndarray, trim_t: np.ndarray) -> None:
+def _apply(U: np.ndarray, F: np.ndarray, R: np.ndarray, trim_t: np.ndarray) -> None:
     d = math.pi / 180.0
     for i in range(U.shape[0]):
         U[i, sig.TVC] = trim_t[i] + F[2, i] * d
-        U[i, sig.ELEVATOR] = trim_e[i] + F[5, i] * d
+        U[i, sig.ELEVATOR] = R[i, sig.ELEV_TRIM] + F[5, i] * d
 
 
 class FuzzyAllocator:
@@ -99,19 +81,13 @@ class FuzzyAllocator:
         self._ele = spec.sample(spec.ELEVATOR, blocks["elevator"])
         self._n = n
 
-    def reset(self, trim: np.ndarray, schedule: TrimSchedule | None = None) -> None:
-        """Remember the trim schedule (or the IC trim alone); sample the sets once."""
+    def reset(self, trim: np.ndarray) -> None:
+        """Remember the TVC trim; sample the sets once."""
         n = len(trim)
         if len(self.params) not in (1, n):
             raise ValueError(f"{len(self.params)} parameter rows for {n} agents")
         if n != self._n:
             self._sample(n)
-        if schedule is None:
-            raise ValueError("the fuzzy allocator needs the trim schedule")
-        self._hs = np.ascontiguousarray(schedule.h_m, dtype=float)
-        self._alpha_tab = np.ascontiguousarray(schedule.alpha_rad)
-        self._elev_tab = np.ascontiguousarray(schedule.elevator_rad)
-        self._trim_e = np.ascontiguousarray(trim[:, sig.ELEVATOR]).copy()
         self._trim_t = np.ascontiguousarray(trim[:, sig.TVC])
         self.F = np.zeros((len(FIS_COLUMNS), n))  # one row per column of FIS_COLUMNS
         if self.backend == "skfuzzy":
@@ -123,15 +99,14 @@ class FuzzyAllocator:
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write the elevator and TVC columns of ``U`` (absolute, rad)."""
         F = self.F
-        _inputs(X, R, self._hs, self._alpha_tab, self._elev_tab, self.k_h, self.gamma_lim, F,
-                self._trim_e)
+        _inputs(X, R, self.k_h, self.gamma_lim, F)
         if self.backend == "fast":
             evaluate(self._tvc, F[0], F[1], F[2])
             evaluate(self._ele, F[3], F[4], F[5])
         else:
             F[2] = self._eval(self._tvc, F[0], F[1])
             F[5] = self._eval(self._ele, F[3], F[4])
-        _apply(U, F, self._trim_e, self._trim_t)
+        _apply(U, F, R, self._trim_t)
 
     def telemetry(self) -> np.ndarray:
         """Last FIS inputs and outputs, (n_agents × len(FIS_COLUMNS))."""
