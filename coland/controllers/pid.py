@@ -1,12 +1,12 @@
 """Baseline longitudinal autopilot: glide-slope tracking on the elevator alone (TVC held at trim).
 
-Outer loop: altitude error → flight-path command, γ_cmd = γ_ref + k_h (h_ref − h), clipped to
-±gamma_cmd_limit. Inner loop: PI on the flight-path error plus pitch-rate damping,
-Δδe = −[k_γ e + k_i ∫e dt] + k_q q with e = γ_cmd − γ (δe > 0 is nose down, so a positive γ
-error needs a negative Δδe). δe = δe_trim(h) + Δδe, around the trim at the current height that
-the reference carries (``signals.ELEV_TRIM``). The integrator is clamped (anti-windup) so its
-share never exceeds ±10°. The later fuzzy allocator replaces this through configuration; it stays
-as the baseline for comparison.
+Outer loop (``guidance.gamma_command``): altitude error → flight-path command,
+γ_cmd = γ_ref + clip(k_h (h_ref − h), ±gamma_cmd_limit). Inner loop: PI on the flight-path
+error e = γ_cmd − γ plus pitch-rate damping, Δδe = −[k_γ e + k_i ∫e dt] + k_q q (δe > 0 is nose
+down, so a positive γ error needs a negative Δδe). δe = δe_trim(h) + Δδe, around the trim at
+the current height that the reference carries (``signals.ELEV_TRIM``). The integrator is clamped
+(anti-windup) so its share never exceeds ±10°. The fuzzy allocator replaces this through
+configuration; it stays as the baseline for comparison.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from . import signals as sig
+from .guidance import gamma_command
 from .jit import kernel
 
 _I_LIMIT_RAD = math.radians(10.0)
@@ -27,8 +28,7 @@ def pid_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_t: np.ndarray,
                k_q: float, i_lim: float, dt: float) -> None:
     """Elevator (and TVC at trim) columns of ``U`` for every row; updates ``integ`` in place."""
     for i in range(X.shape[0]):
-        g_cmd = R[i, sig.GAMMA_REF] + k_h * (R[i, sig.H_REF] - X[i, sig.H])
-        g_cmd = min(max(g_cmd, -gamma_lim), gamma_lim)
+        g_cmd = gamma_command(X, R, i, k_h, gamma_lim)
         e = g_cmd - X[i, sig.GAMMA]
         if ki > 0.0:
             integ[i] = min(max(integ[i] + e * dt, -i_lim), i_lim)

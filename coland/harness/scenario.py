@@ -90,7 +90,7 @@ class Glide:
 class PidGains:
     """Baseline longitudinal autopilot: altitude error → γ command → elevator (PID + pitch damping).
 
-    γ_cmd = γ_ref + k_h (h_ref − h), clipped to ±gamma_cmd_limit_deg;
+    γ_cmd = γ_ref + clip(k_h (h_ref − h), ±gamma_cmd_limit_deg);
     Δδe = −[k_gamma (γ_cmd − γ) + ki_gamma ∫(γ_cmd − γ) dt − k_q q]   (δe > 0 is nose down).
     """
 
@@ -158,7 +158,7 @@ def params_from_vector(x: Any) -> Any:
 class FuzzyConfig:
     """The fuzzy control allocator: outer altitude loop (as the baseline's) and the FIS sets.
 
-    γ_cmd = γ_ref + k_h (h_ref − h), clipped to ±gamma_cmd_limit_deg; the FIS inputs are the
+    γ_cmd = γ_ref + clip(k_h (h_ref − h), ±gamma_cmd_limit_deg); the FIS inputs are the
     deviations from it (``controllers/fuzzy/spec.py``). ``backend``: ``fast`` (compiled,
     default) or ``skfuzzy`` (the reference implementation, ~10⁴× slower).
     """

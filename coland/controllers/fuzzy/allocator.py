@@ -4,7 +4,8 @@ Two FIS (``spec.ELEVATOR``, ``spec.TVC``) turn deviations from the commanded fli
 increments of the two actuators around their trim deflections (the paper's "angle changes");
 trim + increment is the command, saturated at ±20° by the harness. The flight-path command comes
 from the same outer loop as the baseline autopilot, so both controllers track the same
-reference: γ_cmd = γ_ref + k_h (h_ref − h), clipped to ±gamma_cmd_limit, ḣ_cmd = V sin γ_cmd.
+reference: γ_cmd = γ_ref + clip(k_h (h_ref − h), ±gamma_cmd_limit) (``guidance``),
+ḣ_cmd = V sin γ_cmd.
 
 Trim is scheduled with height (the reference carries JSBSim's trim at the agent's current
 height, ``controllers/trim_schedule.py``): the elevator increment is taken around that trim and
@@ -25,6 +26,7 @@ import math
 import numpy as np
 
 from .. import signals as sig
+from ..guidance import gamma_command
 from ..jit import kernel
 from . import spec
 from .engine import evaluate
@@ -39,8 +41,7 @@ _RAD2DEG = 180.0 / math.pi
 def _inputs(X: np.ndarray, R: np.ndarray, k_h: float, lim: float, F: np.ndarray) -> None:
     for i in range(X.shape[0]):
         alpha_trim = R[i, sig.ALPHA_TRIM]
-        g_cmd = R[i, sig.GAMMA_REF] + k_h * (R[i, sig.H_REF] - X[i, sig.H])
-        g_cmd = min(max(g_cmd, -lim), lim)
+        g_cmd = gamma_command(X, R, i, k_h, lim)
         hdot_cmd = X[i, sig.V] * math.sin(g_cmd)
         dg = (X[i, sig.GAMMA] - g_cmd) * _RAD2DEG
         F[0, i] = X[i, sig.HDOT] - hdot_cmd
