@@ -27,6 +27,7 @@ import functools
 import hashlib
 import os
 import tempfile
+import warnings
 from collections import OrderedDict
 from typing import Any
 
@@ -78,7 +79,11 @@ def _evaluate_row(s: spec.Sampled, r: int, x1: float, x2: float) -> float:
     sim.input[s.fis.inputs[0]] = x1
     sim.input[s.fis.inputs[1]] = x2
     try:
-        sim.compute()
+        with warnings.catch_warnings():
+            # skfuzzy 0.5.0 calls np.maximum(a, b, out) positionally, deprecated in recent numpy
+            warnings.filterwarnings("ignore", "Passing more than 2 positional arguments",
+                                    DeprecationWarning)
+            sim.compute()
         # Lenient skfuzzy swallows NoTermMemberships/EmptyMembership and leaves the key unset.
         return float(sim.output[s.fis.output])
     except (KeyError, CrispValueCalculatorError):
