@@ -227,6 +227,10 @@ def test_cached_rule_order() -> None:
     assert np.array_equal(evaluate_reference(s, x1, x2), plain)
 
 
+#: A fixed parameter block inside the monotone region (not spec.DEFAULT, which may be retuned).
+MONOTONE_ROW = np.array([[3.0, 3.0, 15.0, 0.6, 0.6]])
+
+
 def _monotone_rows(fis: spec.FisDef, rng: np.random.Generator, n: int) -> np.ndarray:
     """n parameter blocks with r_in ∈ [0.5, 1.5] and r_out/r_in ∈ [0.7, 1.15] (in bounds)."""
     lo, hi = _block(fis, spec.LOWER)[0], _block(fis, spec.UPPER)[0]
@@ -239,7 +243,7 @@ def _monotone_rows(fis: spec.FisDef, rng: np.random.Generator, n: int) -> np.nda
 @pytest.mark.parametrize("name", list(SYSTEMS))
 def test_monotone_along_input_1(name: str) -> None:
     """Increasing x1 with x2 fixed never decreases the output, for input σ ratio ≥ 0.5 and
-    output ratio within [0.7, 1.15]× the input ratio (the default 0.6/0.6 included).
+    output ratio within [0.7, 1.15]× the input ratio (and the fixed row 3/3/15/0.6/0.6).
 
     Empirically (8000 random rows per FIS, 7 x2 lines each) this region is monotone; outside it
     — e.g. r_in = 0.5 with r_out = 1.5, or r_out < 0.7 r_in — it is not (see
@@ -248,7 +252,7 @@ def test_monotone_along_input_1(name: str) -> None:
     """
     fis = SYSTEMS[name]
     rng = np.random.default_rng([SEED, 11, list(SYSTEMS).index(name)])
-    rows = np.vstack([_monotone_rows(fis, rng, 25), _block(fis, spec.DEFAULT)])
+    rows = np.vstack([_monotone_rows(fis, rng, 25), MONOTONE_ROW])
     n = 400
     for row in rows:
         s = spec.sample(fis, np.repeat(row[None], n, axis=0))
@@ -258,8 +262,8 @@ def test_monotone_along_input_1(name: str) -> None:
             step = np.diff(y)
             assert step.min() >= -1e-12 * row[2], (name, row.tolist(), x2, step.min())
             assert y[-1] > y[0]  # not flat
-    # the same on skfuzzy itself, default parameters, 40 points of one line
-    s = spec.sample(fis, np.repeat(_block(fis, spec.DEFAULT), 40, axis=0))
+    # the same on skfuzzy itself, the fixed row, 40 points of one line
+    s = spec.sample(fis, np.repeat(MONOTONE_ROW, 40, axis=0))
     y = evaluate_reference(s, np.linspace(-3.3, 3.3, 40), np.full(40, 1.0))
     assert np.all(np.diff(y) >= 0.0)
 
