@@ -45,28 +45,46 @@ def main() -> None:
 @click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Run folder to create (default: runs/<UTC stamp>-<scenario>).")
 @click.option("--controller", type=str, default=None,
-              help="Longitudinal controller (overrides the scenario): pid.")
+              help="Longitudinal controller (overrides the scenario): fuzzy or pid.")
+@click.option("--params", "params_file", type=click.Path(path_type=Path), default=None,
+              help="Fuzzy parameter file (JSON, see `coland fis`); flies the fuzzy allocator.")
 @click.option("--duration", "duration_s", type=float, default=None, callback=_finite,
               help="Simulated time limit [s] (overrides the scenario).")
 @click.option("--rate", "rate_hz", type=int, default=None,
               help="Base simulation rate [Hz] (overrides the scenario).")
 @click.option("--no-figures", is_flag=True, help="Do not draw figures into the run folder.")
-def run_cmd(scenario: str, out: Path | None, controller: str | None, duration_s: float | None,
-            rate_hz: int | None, no_figures: bool) -> None:
+def run_cmd(scenario: str, out: Path | None, controller: str | None, params_file: Path | None,
+            duration_s: float | None, rate_hz: int | None, no_figures: bool) -> None:
     """Fly SCENARIO (a .toml file, or a shipped name: scenario1, scenario2).
 
     Writes telemetry.csv, manifest.json, metrics.json and figures/ into the run folder, prints
     the folder and a summary table.
     """
+    from .params import ParamsError, load_params
     from .run import run_scenario
 
     try:
+        params = load_params(params_file)[0] if params_file is not None else None
         result = run_scenario(scenario, out=out, controller=controller, duration_s=duration_s,
-                              rate_hz=rate_hz, figures=not no_figures)
-    except (ScenarioError, FileExistsError) as exc:
+                              rate_hz=rate_hz, params=params, figures=not no_figures)
+    except (ScenarioError, FileExistsError, ParamsError) as exc:
         raise _Fail(str(exc)) from None
     click.echo(f"run folder: {result.run_dir}")
     click.echo(format_summary(result.metrics))
+
+
+@main.command("compare")
+@click.argument("runs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--markdown", is_flag=True, help="Print a Markdown table.")
+def compare_cmd(runs: tuple[Path, ...], markdown: bool) -> None:
+    """Compare the headline metrics of several RUNS (run folders), one row each."""
+    from .compare import CompareError, format_table, summarize
+
+    try:
+        rows = [summarize(Path(r)) for r in runs]
+    except CompareError as exc:
+        raise _Fail(str(exc)) from None
+    click.echo(format_table(rows, markdown=markdown))
 
 
 @main.command("trim")

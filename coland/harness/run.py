@@ -32,7 +32,7 @@ from .. import __version__
 from .fleet import Fleet, Outcome, fly
 from .metrics import compute_metrics
 from .rundir import RunDir, default_run_dir, partial_path, write_json
-from .scenario import Scenario, ScenarioError, load_scenario
+from .scenario import Scenario, ScenarioError, load_scenario, params_from_vector
 from .stack import build_stack
 from .telemetry import EXTRA_COLUMNS, TelemetryLog, write_csv
 
@@ -51,23 +51,34 @@ class RunResult:
 
 
 def apply_overrides(scenario: Scenario, *, controller: str | None = None,
-                    duration_s: float | None = None, rate_hz: int | None = None) -> Scenario:
-    """The scenario with command-line style overrides applied (and validated again)."""
+                    duration_s: float | None = None, rate_hz: int | None = None,
+                    params: np.ndarray | None = None) -> Scenario:
+    """The scenario with command-line style overrides applied (and validated again).
+
+    ``params`` (the 10 fuzzy decision variables, spec order) replaces the fuzzy sets and, unless
+    ``controller`` says otherwise, makes the fuzzy allocator fly.
+    """
     changes: dict[str, Any] = {}
     if duration_s is not None:
         changes["duration_s"] = duration_s
     if rate_hz is not None:
         changes["rate_hz"] = rate_hz
+    ctl = scenario.controller
+    if params is not None:
+        fz = dataclasses.replace(ctl.fuzzy, params=params_from_vector(params))
+        ctl = dataclasses.replace(ctl, fuzzy=fz, longitudinal="fuzzy")
     if controller is not None:
-        changes["controller"] = dataclasses.replace(scenario.controller, longitudinal=controller)
+        ctl = dataclasses.replace(ctl, longitudinal=controller)
+    if ctl is not scenario.controller:
+        changes["controller"] = ctl
     return scenario.replace(**changes) if changes else scenario
 
 
 def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = None,
                  runs_root: str | Path = DEFAULT_RUNS_ROOT, write: bool = True,
                  controller: str | None = None, duration_s: float | None = None,
-                 rate_hz: int | None = None, fleet: Fleet | None = None,
-                 figures: bool = True) -> RunResult:
+                 rate_hz: int | None = None, params: np.ndarray | None = None,
+                 fleet: Fleet | None = None, figures: bool = True) -> RunResult:
     """Fly ``scenario`` (an object, a file path or a shipped name) and return its result.
 
     Args:
@@ -76,6 +87,7 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
         runs_root: Parent of the default run folder.
         write: When False nothing is written (``run_dir`` is None).
         controller, duration_s, rate_hz: Overrides of the scenario's fields.
+        params: Fuzzy decision vector (10 values, ``controllers.fuzzy.spec`` order) to fly.
         fleet: FDMs to reuse (same aircraft, agent count and dt); built when None.
         figures: Also draw the figures into ``<run folder>/figures/`` (when writing).
 
@@ -83,7 +95,8 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
         ScenarioError: invalid scenario or override (the message names file and field).
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    sc = apply_overrides(sc, controller=controller, duration_s=duration_s, rate_hz=rate_hz)
+    sc = apply_overrides(sc, controller=controller, duration_s=duration_s, rate_hz=rate_hz,
+                         params=params)
     if fleet is None or len(fleet.agents) != len(sc.agents) or fleet.dt_s != sc.dt_s:
         try:
             fleet = Fleet(sc.aircraft, len(sc.agents), sc.dt_s)

@@ -163,7 +163,7 @@ class FuzzyConfig:
     default) or ``skfuzzy`` (the reference implementation, ~10⁴× slower).
     """
 
-    k_h_degpm: float = _f(0.15, lo=0.0, hi=10.0)
+    k_h_degpm: float = _f(0.1, lo=0.0, hi=10.0)
     gamma_cmd_limit_deg: float = _f(4.0, lo=0.0, hi=30.0, lo_open=True)
     backend: str = field(default="fast", metadata={"choices": ("fast", "skfuzzy")})
     params: FuzzyParams = field(default_factory=FuzzyParams)  # type: ignore[valid-type]

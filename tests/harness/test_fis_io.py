@@ -192,7 +192,8 @@ def test_to_fis_text_rejects_a_block_outside_the_bounds():
 
 # --------------------------------------------------------------------------- bad .fis files --
 
-TVC_TEXT = to_fis_text(spec.TVC, spec.DEFAULT[:5])
+# a fixed, round-numbered TVC block the text edits below rely on (independent of spec.DEFAULT)
+TVC_TEXT = to_fis_text(spec.TVC, np.array([3.0, 3.0, 15.0, 0.6, 0.6]))
 PLAIN = _strip_comments(TVC_TEXT)  # as MATLAB's writefis would leave it
 
 # (base text, old, new, words the error names, text whose line the error names or None)

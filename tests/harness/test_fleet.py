@@ -23,6 +23,11 @@ SINK = 46.0 * math.sin(math.radians(3.0))
 GEAR_M = 0.32  # CG height above the wheels when they touch (aircraft README)
 
 
+def _pid(sc):
+    """The scenario flown by the baseline PID (the shipped scenarios fly the fuzzy allocator)."""
+    return sc.replace(controller=dataclasses.replace(sc.controller, longitudinal="pid"))
+
+
 def _fly(sc, fleet=None):
     fleet = fleet or Fleet(sc.aircraft, len(sc.agents), sc.dt_s)
     log = TelemetryLog(sc.agent_ids)
@@ -32,22 +37,25 @@ def _fly(sc, fleet=None):
 
 @pytest.fixture(scope="module")
 def full_scenario1():
-    return run_scenario("scenario1", write=False)
+    return run_scenario(_pid(load_scenario("scenario1")), write=False)
 
 
-def test_sixty_second_glide_holds_gamma_and_speed():
+@pytest.mark.parametrize("controller", ["pid", "fuzzy"])
+def test_sixty_second_glide_holds_gamma_and_speed(controller):
     sc = load_scenario("scenario1").replace(duration_s=60.0)
+    sc = sc.replace(controller=dataclasses.replace(sc.controller, longitudinal=controller))
     out, df = _fly(sc)
     assert out.termination == ["time_limit"] * 3, "60 s from 460-560 m: nobody lands"
     assert np.abs(df["gamma_deg"] + 3.0).max() <= 0.5, "gamma within ±0.5° of −3° throughout"
     assert np.abs(df["speed_mps"] - 46.0).max() <= 1.0, "speed within ±1 m/s of 46 m/s"
     assert np.abs(df["h_m"] - df["h_ref_m"]).max() < 1.0, "altitude tracks the glide slope"
-    assert df["tvc_deg"].abs().max() == 0.0, "the baseline leaves the TVC at trim (0°)"
+    if controller == "pid":
+        assert df["tvc_deg"].abs().max() == 0.0, "the baseline leaves the TVC at trim (0°)"
 
 
 @pytest.mark.parametrize("divisor", [1, 2, 4])
 def test_glide_holds_at_other_controller_rates(divisor):
-    sc = load_scenario("scenario1").replace(duration_s=30.0)
+    sc = _pid(load_scenario("scenario1")).replace(duration_s=30.0)
     sc = sc.replace(controller=dataclasses.replace(sc.controller, rate_divisor=divisor))
     _, df = _fly(sc)
     assert np.abs(df["gamma_deg"] + 3.0).max() <= 0.5, f"gamma held with divisor {divisor}"
@@ -110,7 +118,7 @@ def test_other_ic_on_a_reused_fleet_does_not_leak_into_the_next_run(tmp_path):
 
 
 def test_effort_is_the_full_rate_integral_of_the_deviation_from_trim_squared():
-    sc = load_scenario("scenario1").replace(duration_s=8.0, log_divisor=1)
+    sc = _pid(load_scenario("scenario1")).replace(duration_s=8.0, log_divisor=1)
     sc = sc.replace(agents=(dataclasses.replace(sc.agents[0], theta_deg=7.0),))  # a transient
     _, df = _fly(sc)
     # FCS step k integrates f_k = (de_k - trim written at tick k-1)^2 by the trapezoid rule
@@ -127,7 +135,7 @@ def test_effort_is_the_full_rate_integral_of_the_deviation_from_trim_squared():
 
 
 def test_obstacle_without_avoidance_is_hit_by_the_leader():
-    sc = load_scenario("scenario2")
+    sc = _pid(load_scenario("scenario2"))
     out, df = _fly(sc)
     term = dict(zip(sc.agent_ids, out.termination, strict=True))
     # A1 from 560 m is at 560 − 10333·tan 3° ≈ 18.5 m at the obstacle (top 50 m): it hits it.

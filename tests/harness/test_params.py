@@ -22,9 +22,13 @@ def _random_vectors(n: int, seed: int = 7) -> np.ndarray:
     return spec.LOWER + rng.random((n, len(spec.NAMES))) * (spec.UPPER - spec.LOWER)
 
 
+# A fixed, round-numbered vector the text edits below rely on (independent of spec.DEFAULT).
+FIXTURE = np.array([3.0, 3.0, 15.0, 0.6, 0.6, 3.0, 3.0, 6.0, 0.6, 0.6])
+
+
 def _good_doc() -> dict:
     return {"format": FORMAT, "version": VERSION,
-            "variables": {n: float(v) for n, v in zip(spec.NAMES, spec.DEFAULT, strict=True)},
+            "variables": {n: float(v) for n, v in zip(spec.NAMES, FIXTURE, strict=True)},
             "provenance": {"command": "test"}}
 
 
@@ -167,5 +171,5 @@ def test_load_accepts_integers_and_missing_provenance(tmp_path: Path):
     del doc["provenance"]
     doc["variables"]["tvc_in1_span_mps"] = 3
     x, prov = load_params(_write(tmp_path, json.dumps(doc)))
-    assert x.tobytes() == spec.DEFAULT.tobytes(), "an integer 3 reads as 3.0"
+    assert x.tobytes() == FIXTURE.tobytes(), "an integer 3 reads as 3.0"
     assert prov == {}, "absent provenance reads as an empty dict"

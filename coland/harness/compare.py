@@ -1,0 +1,71 @@
+"""Compare runs: one row of headline metrics per run folder, from its metrics.json and manifest.
+
+Columns: the run, its longitudinal controller, whether all agents landed, fleet J1 and J2
+(deg²·s), the largest |δe| and |δT| over agents (deg), the largest load factor (g) and the
+touchdown spread (s). ``format_table`` prints plain text or a Markdown table (for the README).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+COLUMNS = (
+    ("run", "run", "s"), ("controller", "controller", "s"), ("landed_all", "landed", "s"),
+    ("J1_total", "J1 [deg²s]", ".4f"), ("J2_total", "J2 [deg²s]", ".4f"),
+    ("max_abs_elevator_deg", "max abs δe [deg]", ".3f"), ("max_abs_tvc_deg", "max abs δT [deg]", ".3f"),
+    ("max_load_factor_g", "max n [g]", ".3f"), ("touchdown_spread_s", "spread [s]", ".2f"),
+)
+
+
+class CompareError(ValueError):
+    """A run folder is missing or incomplete."""
+
+
+def _read(path: Path, name: str) -> dict[str, Any]:
+    f = path / name
+    if not f.is_file():
+        raise CompareError(f"{path}: no {name} (not a complete coland run folder)")
+    try:
+        return json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise CompareError(f"{f}: cannot be read: {exc}") from None
+
+
+def summarize(run_dir: Path) -> dict[str, Any]:
+    """The comparison row of one run folder."""
+    m = _read(run_dir, "metrics.json")
+    man = _read(run_dir, "manifest.json")
+    agents = m["agents"].values()
+
+    def top(key: str) -> float | None:
+        vals = [a[key] for a in agents if a.get(key) is not None]
+        return max(vals) if vals else None
+
+    f = m["fleet"]
+    return {"run": run_dir.name,
+            "controller": man.get("scenario", {}).get("controller", {}).get("longitudinal", "?"),
+            "landed_all": "yes" if f["landed_all"] else "no",
+            "J1_total": f["J1_total"], "J2_total": f["J2_total"],
+            "max_abs_elevator_deg": top("max_abs_elevator_deg"),
+            "max_abs_tvc_deg": top("max_abs_tvc_deg"),
+            "max_load_factor_g": top("max_load_factor_g"),
+            "touchdown_spread_s": f["touchdown_spread_s"]}
+
+
+def _cell(v: Any, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def format_table(rows: list[dict[str, Any]], markdown: bool = False) -> str:
+    """Rows as an aligned text table, or as Markdown."""
+    heads = [h for _, h, _ in COLUMNS]
+    cells = [[_cell(r[k], s) for k, _, s in COLUMNS] for r in rows]
+    if markdown:
+        lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+        lines += ["| " + " | ".join(c) + " |" for c in cells]
+        return "\n".join(lines)
+    widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+    fmt = "  ".join(f"{{:>{w}}}" if i > 1 else f"{{:<{w}}}" for i, w in enumerate(widths))
+    return "\n".join([fmt.format(*heads)] + [fmt.format(*c) for c in cells])
