@@ -35,8 +35,9 @@ _EPS = float(np.finfo(float).eps)
 
 @kernel
 def _search(xp: np.ndarray, r: int, x: float) -> int:
-    """numpy's binary search in row r of ``xp``: −1 below, len above, else j with
-    xp[r, j] <= x < xp[r, j+1] (len−1 when x equals the last point)."""
+    """numpy's binary-search result in row r of ``xp``: −1 below, len above, else j with
+    xp[r, j] <= x < xp[r, j+1] (len−1 when x equals the last point). The universes are
+    ``np.linspace`` grids, so j is guessed from the spacing and corrected on the samples."""
     n = xp.shape[1]
     if x < xp[r, 0]:
         return -1
@@ -44,14 +45,13 @@ def _search(xp: np.ndarray, r: int, x: float) -> int:
         return n
     if x == xp[r, n - 1]:
         return n - 1
-    lo, hi = 0, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if xp[r, mid] <= x:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    j = int((x - xp[r, 0]) / ((xp[r, n - 1] - xp[r, 0]) / (n - 1)))
+    j = min(max(j, 0), n - 2)
+    while j > 0 and xp[r, j] > x:
+        j -= 1
+    while j < n - 2 and xp[r, j + 1] <= x:
+        j += 1
+    return j
 
 
 @kernel
@@ -79,48 +79,30 @@ def _peaks(mfo: np.ndarray, peak: np.ndarray) -> None:
     (non-decreasing, then non-increasing) — there the crossing search scans every sample."""
     for r in range(mfo.shape[0]):
         for m in range(mfo.shape[1]):
-            mf = mfo[r, m]
-            k = 0
-            n = mf.shape[0]
-            while k + 1 < n and mf[k + 1] >= mf[k]:
-                k += 1
+            n = mfo.shape[2]
             top = 0
             for q in range(n):
-                if mf[q] > mf[top]:
+                if mfo[r, m, q] > mfo[r, m, top]:
                     top = q
             ok = True
             for q in range(top, n - 1):
-                if mf[q + 1] > mf[q]:
+                if mfo[r, m, q + 1] > mfo[r, m, q]:
                     ok = False
                     break
             for q in range(0, top):
-                if mf[q + 1] < mf[q]:
+                if mfo[r, m, q + 1] < mfo[r, m, q]:
                     ok = False
                     break
             peak[r, m] = top if ok else -1
 
 
 @kernel
-def _colpeaks(mfo: np.ndarray, colpeak: np.ndarray) -> None:
-    """For every row and grid point k, the output set with the largest sample at k, or −1
-    unless the samples at k fall off monotonically on both sides of it (then aggregation at
-    k may stop walking away from that set as soon as a sample is no larger than the running
-    max: every farther set is smaller still)."""
-    n_out = mfo.shape[1]
+def _slopes(uo: np.ndarray, mfo: np.ndarray, slope: np.ndarray) -> None:
+    """numpy.interp's per-interval slopes (it precomputes them the same way for array input)."""
     for r in range(mfo.shape[0]):
-        for k in range(mfo.shape[2]):
-            top = 0
-            for m in range(n_out):
-                if mfo[r, m, k] > mfo[r, top, k]:
-                    top = m
-            ok = True
-            for m in range(top, n_out - 1):
-                if mfo[r, m + 1, k] > mfo[r, m, k]:
-                    ok = False
-            for m in range(0, top):
-                if mfo[r, m + 1, k] < mfo[r, m, k]:
-                    ok = False
-            colpeak[r, k] = top if ok else -1
+        for m in range(mfo.shape[1]):
+            for k in range(mfo.shape[2] - 1):
+                slope[r, m, k] = (mfo[r, m, k + 1] - mfo[r, m, k]) / (uo[r, k + 1] - uo[r, k])
 
 
 @kernel
@@ -129,72 +111,90 @@ def _above(mf: np.ndarray, r: int, m: int, k: int, y: float) -> bool:
 
 
 @kernel
-def _cross_at(xo: np.ndarray, mf: np.ndarray, r: int, m: int, k: int, y: float) -> float:
-    """skfuzzy's crossing between samples k and k+1: x + (y − f)·Δx / Δf, same order."""
-    return (xo[r, k] + (y - mf[r, m, k]) * (xo[r, k + 1] - xo[r, k])
-            / (mf[r, m, k + 1] - mf[r, m, k]))
+def _add_crossing(xo: np.ndarray, mf: np.ndarray, r: int, m: int, k: int, y: float,
+                  cross: np.ndarray, cidx: np.ndarray, nc: int) -> int:
+    """skfuzzy's crossing between samples k and k+1, x + (y − f)·Δx / Δf in the same order,
+    kept with the interval it falls in."""
+    v = (xo[r, k] + (y - mf[r, m, k]) * (xo[r, k + 1] - xo[r, k])
+         / (mf[r, m, k + 1] - mf[r, m, k]))
+    cross[nc] = v
+    cidx[nc] = k
+    return nc + 1
 
 
 @kernel
 def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: int,
-               cross: np.ndarray, nc: int) -> int:
+               center: float, sigma: float, cross: np.ndarray, cidx: np.ndarray,
+               nc: int) -> int:
     """Append the points where set m of row r crosses level ``y`` (skfuzzy's
     ``_interp_universe_fast``: wherever ``mf >= y`` — ``mf > 0`` for y = 0 — changes between
-    neighbouring samples) to ``cross[nc:]``; return the new count."""
+    neighbouring samples) to ``cross[nc:]``; return the new count.
+
+    For a unimodal set the predicate holds on one run of samples around the peak; its ends are
+    found from the Gaussian's own formula (x = c ± σ√(−2 ln y)) and then corrected on the
+    samples themselves, so the result is exactly the scan's, without scanning.
+    """
     P = mf.shape[2]
     if peak < 0:  # not unimodal: scan like skfuzzy
         prev = _above(mf, r, m, 0, y)
         for k in range(P - 1):
             nxt = _above(mf, r, m, k + 1, y)
             if nxt != prev:
-                cross[nc] = _cross_at(xo, mf, r, m, k, y)
-                nc += 1
+                nc = _add_crossing(xo, mf, r, m, k, y, cross, cidx, nc)
             prev = nxt
         return nc
     if not _above(mf, r, m, peak, y):
         return nc  # the peak is below the cut: the predicate is false everywhere
-    lo, hi = -1, peak  # first index at or left of the peak where the predicate holds
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if _above(mf, r, m, mid, y):
-            hi = mid
-        else:
-            lo = mid
-    if hi > 0:
-        cross[nc] = _cross_at(xo, mf, r, m, hi - 1, y)
-        nc += 1
-    lo, hi = peak, P  # last index at or right of the peak where the predicate holds
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if _above(mf, r, m, mid, y):
-            lo = mid
-        else:
-            hi = mid
-    if lo < P - 1:
-        cross[nc] = _cross_at(xo, mf, r, m, lo, y)
-        nc += 1
+    x0 = xo[r, 0]
+    dx = (xo[r, P - 1] - x0) / (P - 1)
+    if 0.0 < y < 1.0:
+        half = sigma * math.sqrt(-2.0 * math.log(y))
+        lo_guess = math.ceil((center - half - x0) / dx)
+        hi_guess = math.floor((center + half - x0) / dx)
+    else:
+        lo_guess = 0
+        hi_guess = P - 1
+    # first index at or left of the peak where the predicate holds
+    k = min(max(lo_guess, 0), peak)
+    while k > 0 and _above(mf, r, m, k - 1, y):
+        k -= 1
+    while not _above(mf, r, m, k, y):
+        k += 1
+    if k > 0:
+        nc = _add_crossing(xo, mf, r, m, k - 1, y, cross, cidx, nc)
+    # last index at or right of the peak where the predicate holds
+    k = min(max(hi_guess, peak), P - 1)
+    while k < P - 1 and _above(mf, r, m, k + 1, y):
+        k += 1
+    while not _above(mf, r, m, k, y):
+        k -= 1
+    if k < P - 1:
+        nc = _add_crossing(xo, mf, r, m, k, y, cross, cidx, nc)
     return nc
 
 
 @kernel
 def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
-              uo: np.ndarray, mfo: np.ndarray, peak: np.ndarray, colpeak: np.ndarray,
-              rules: np.ndarray,
-              x1: np.ndarray, x2: np.ndarray, out: np.ndarray) -> None:
+              uo: np.ndarray, mfo: np.ndarray, co: np.ndarray, so: np.ndarray,
+              peak: np.ndarray, slope: np.ndarray, rules: np.ndarray, x1: np.ndarray,
+              x2: np.ndarray, out: np.ndarray, work: np.ndarray, iwork: np.ndarray) -> None:
     n_rows = x1.shape[0]
     n_in = mf1.shape[1]
     n_out = mfo.shape[1]
     P = uo.shape[1]
-    mu1 = np.empty(n_in)
-    mu2 = np.empty(n_in)
-    cut = np.empty(n_out)
-    has = np.zeros(n_out, dtype=np.bool_)
-    order = np.empty(n_out, dtype=np.int64)
-    n_cross_max = n_out * (P - 1)
-    cross = np.empty(n_cross_max)
-    merged = np.empty(P + n_cross_max)
-    grid = np.empty(P + n_cross_max, dtype=np.int64)
-    agg = np.empty(P + n_cross_max)
+    ncm = n_out * (P - 1)  # most crossings there can be
+    mu1 = work[0:n_in]
+    mu2 = work[n_in:2 * n_in]
+    cut = work[2 * n_in:2 * n_in + n_out]
+    base = 2 * n_in + n_out
+    cross = work[base:base + ncm]
+    merged = work[base + ncm:base + 2 * ncm + P]
+    agg = work[base + 2 * ncm + P:base + 3 * ncm + 2 * P]
+    gagg = work[base + 3 * ncm + 2 * P:base + 3 * ncm + 3 * P]
+    order = iwork[0:n_out]
+    has = iwork[n_out:2 * n_out]
+    cidx = iwork[2 * n_out:2 * n_out + ncm]
+    grid = iwork[2 * n_out + ncm:2 * n_out + 2 * ncm + P]
     for r in range(n_rows):
         a, b = x1[r], x2[r]
         if math.isnan(a) or math.isnan(b):
@@ -210,7 +210,8 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
             mu1[k] = _interp_at(u1, mf1, r, k, a, ja)
             mu2[k] = _interp_at(u2, mf2, r, k, b, jb)
         # 3. rules: min AND, max accumulation per output set
-        has[:] = False
+        for m in range(n_out):
+            has[m] = 0
         for i in range(n_in):
             for j in range(n_in):
                 m = rules[i, j]
@@ -219,7 +220,7 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                     cut[m] = max(f, cut[m])
                 else:
                     cut[m] = f
-                    has[m] = True
+                    has[m] = 1
         # sets by decreasing cut: a set whose cut is below the running max cannot raise it
         no = 0
         for m in range(n_out):
@@ -230,77 +231,86 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                     q -= 1
                 order[q] = m
                 no += 1
-        # 4a. crossing points of every clipped set, sorted
+        # 4a. crossing points of every clipped set, sorted (with their grid interval)
         nc = 0
         for q in range(no):
             m = order[q]
-            nc = _crossings(uo, mfo, r, m, cut[m], peak[r, m], cross, nc)
+            nc = _crossings(uo, mfo, r, m, cut[m], peak[r, m], co[r, m], so[r], cross, cidx,
+                            nc)
         for q in range(1, nc):  # insertion sort (a few dozen points)
             v = cross[q]
+            vi = cidx[q]
             t = q
             while t > 0 and cross[t - 1] > v:
                 cross[t] = cross[t - 1]
+                cidx[t] = cidx[t - 1]
                 t -= 1
             cross[t] = v
-        # 4b. union with the grid (sorted, duplicates dropped), as np.union1d
+            cidx[t] = vi
+        # 4b. aggregated membership on the grid: max over sets of min(cut, set), skfuzzy
+        # starting from 0 (set by set: a branch-free loop the compiler vectorises)
+        for k in range(P):
+            gagg[k] = 0.0
+        for q in range(no):
+            m = order[q]
+            cm = cut[m]
+            if cm <= 0.0:
+                break
+            for k in range(P):
+                v = mfo[r, m, k]
+                t = cm if cm < v else v
+                gagg[k] = gagg[k] if gagg[k] >= t else t
+        # 4c. union with the grid (sorted, duplicates dropped, as np.union1d); at a crossing
+        # point the aggregate is evaluated on numpy's interpolants of every set that can win
         nm = 0
         g = 0
         c = 0
+        total = 0.0
         while g < P or c < nc:
             if c >= nc or (g < P and uo[r, g] <= cross[c]):
                 v = uo[r, g]
+                val = gagg[g]
                 gi = g
                 g += 1
             else:
                 v = cross[c]
                 gi = -1
+                jj = cidx[c]
                 c += 1
-            if nm > 0 and merged[nm - 1] == v:
+                if not (uo[r, jj] <= v < uo[r, jj + 1]):  # rounding moved it: search again
+                    jj = _search(uo, r, v)
+                val = 0.0
+                if nm > 0 and merged[nm - 1] == v:
+                    continue
+                for q in range(no):
+                    m = order[q]
+                    if cut[m] <= val:
+                        break
+                    if jj < 0 or jj >= P - 1:
+                        mv = _interp_at(uo, mfo, r, m, v, jj)
+                    elif uo[r, jj] == v:
+                        mv = mfo[r, m, jj]
+                    else:
+                        f0 = mfo[r, m, jj]
+                        f1 = mfo[r, m, jj + 1]
+                        # the interpolant lies between its two samples (to a few ulps):
+                        # when both are below the running max it cannot win, skip it
+                        if max(f0, f1) * (1.0 + 1e-12) <= val:
+                            continue
+                        mv = slope[r, m, jj] * (v - uo[r, jj]) + f0
+                        if math.isnan(mv):
+                            mv = _interp_at(uo, mfo, r, m, v, jj)
+                    val = max(val, min(cut[m], mv))
+            if nm > 0 and merged[nm - 1] == v:  # a grid point equal to a crossing: one point
                 if gi >= 0:
-                    grid[nm - 1] = gi
+                    total += val - agg[nm - 1]
+                    agg[nm - 1] = val
                 continue
             merged[nm] = v
             grid[nm] = gi
+            agg[nm] = val
+            total += val
             nm += 1
-        # 4c. aggregated membership: max over sets of min(cut, set) (skfuzzy starts from 0)
-        total = 0.0
-        for p in range(nm):
-            gi = grid[p]
-            best = 0.0
-            top = colpeak[r, gi] if gi >= 0 else -1
-            if top >= 0:  # grid point: walk out from the largest set while samples can win
-                for m in range(top, -1, -1):
-                    mv = mfo[r, m, gi]
-                    if mv <= best:
-                        break
-                    best = max(best, min(cut[m], mv))
-                for m in range(top + 1, n_out):
-                    mv = mfo[r, m, gi]
-                    if mv <= best:
-                        break
-                    best = max(best, min(cut[m], mv))
-            elif gi >= 0:
-                for q in range(no):
-                    m = order[q]
-                    if cut[m] <= best:
-                        break
-                    best = max(best, min(cut[m], mfo[r, m, gi]))
-            else:  # a crossing point: interpolate every set that can still win
-                v = merged[p]
-                jj = _search(uo, r, v)
-                for q in range(no):
-                    m = order[q]
-                    if cut[m] <= best:
-                        break
-                    if 0 <= jj < P - 1:
-                        # the interpolant lies between its two samples (to a few ulps):
-                        # when both are below the running max it cannot win, skip it
-                        hi_s = max(mfo[r, m, jj], mfo[r, m, jj + 1])
-                        if hi_s * (1.0 + 1e-12) <= best:
-                            continue
-                    best = max(best, min(cut[m], _interp_at(uo, mfo, r, m, v, jj)))
-            agg[p] = best
-            total += best
         if total == 0.0:
             out[r] = 0.0
             continue
@@ -330,19 +340,29 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
         out[r] = sma / max(sa, _EPS)
 
 
-def output_peaks(s: Sampled) -> tuple[np.ndarray, np.ndarray]:
-    """Per-row shape facts of the sampled output sets, computed once per Sampled: the peak
-    index of every set (−1: not unimodal) and the largest set at every grid point (−1: not
-    monotone around it)."""
-    cached = getattr(s, "_peaks_cache", None)
-    if cached is None:
-        peak = np.empty(s.mfo.shape[:2], dtype=np.int64)
-        _peaks(s.mfo, peak)
-        colpeak = np.empty((s.mfo.shape[0], s.mfo.shape[2]), dtype=np.int64)
-        _colpeaks(s.mfo, colpeak)
-        cached = (peak, colpeak)
-        object.__setattr__(s, "_peaks_cache", cached)
-    return cached
+class _Prepared:
+    """Per-Sampled facts computed once: set peaks, interpolation slopes, work buffers."""
+
+    def __init__(self, s: Sampled) -> None:
+        n, n_out, P = s.mfo.shape
+        self.peak = np.empty((n, n_out), dtype=np.int64)
+        _peaks(s.mfo, self.peak)
+        self.slope = np.empty((n, n_out, P - 1))
+        _slopes(s.uo, s.mfo, self.slope)
+        n_in = s.mf1.shape[1]
+        ncm = n_out * (P - 1)
+        self.work = np.empty(2 * n_in + n_out + 3 * ncm + 3 * P)
+        self.iwork = np.empty(2 * n_out + 2 * ncm + P, dtype=np.int64)
+        self.args = (s.u1, s.mf1, s.u2, s.mf2, s.uo, s.mfo, s.centerso, s.sigmao, self.peak,
+                     self.slope, s.fis.rules)
+
+
+def _prepared(s: Sampled) -> _Prepared:
+    prep = getattr(s, "_prepared", None)
+    if prep is None:
+        prep = _Prepared(s)
+        object.__setattr__(s, "_prepared", prep)
+    return prep
 
 
 def evaluate(s: Sampled, x1: np.ndarray, x2: np.ndarray, out: np.ndarray | None = None
@@ -351,16 +371,15 @@ def evaluate(s: Sampled, x1: np.ndarray, x2: np.ndarray, out: np.ndarray | None 
 
     Args:
         s: Sampled sets for n rows (:func:`.spec.sample`).
-        x1, x2: Crisp inputs, shape (n,), in the FIS's input units.
+        x1, x2: Crisp inputs, shape (n,), in the FIS's input units (float arrays).
         out: Optional output buffer of shape (n,).
     """
-    x1 = np.ascontiguousarray(x1, dtype=float)
-    x2 = np.ascontiguousarray(x2, dtype=float)
     n = s.u1.shape[0]
     if x1.shape != (n,) or x2.shape != (n,):
         raise ValueError(f"inputs must have shape ({n},), got {x1.shape} and {x2.shape}")
     if out is None:
         out = np.empty(n)
-    peak, colpeak = output_peaks(s)
-    _evaluate(s.u1, s.mf1, s.u2, s.mf2, s.uo, s.mfo, peak, colpeak, s.fis.rules, x1, x2, out)
+    prep = _prepared(s)
+    _evaluate(*prep.args, np.ascontiguousarray(x1, dtype=float),
+              np.ascontiguousarray(x2, dtype=float), out, prep.work, prep.iwork)
     return out
