@@ -14,7 +14,8 @@ from typing import Any
 COLUMNS = (
     ("run", "run", "s"), ("controller", "controller", "s"), ("landed_all", "landed", "s"),
     ("J1_total", "J1 [deg²s]", ".4f"), ("J2_total", "J2 [deg²s]", ".4f"),
-    ("max_abs_elevator_deg", "max abs δe [deg]", ".3f"), ("max_abs_tvc_deg", "max abs δT [deg]", ".3f"),
+    ("max_abs_elevator_deg", "max abs δe [deg]", ".3f"),
+    ("max_abs_tvc_deg", "max abs δT [deg]", ".3f"),
     ("max_load_factor_g", "max n [g]", ".3f"), ("touchdown_spread_s", "spread [s]", ".2f"),
 )
 

@@ -270,8 +270,10 @@ def test_monotone_along_input_1(name: str) -> None:
 
 def test_not_monotone_for_all_ratios_above_half() -> None:
     """Ratios ≥ 0.5 alone do not make the FIS monotone: TVC with spans 3/3/15, r_in = 0.5,
-    r_out = 1.5, x2 = −3 decreases by ≈0.023 from x1 = −2.5 to −2.49 — in skfuzzy itself too."""
-    s = spec.sample(spec.TVC, np.repeat([[3.0, 3.0, 15.0, 0.5, 1.5]], 2, axis=0))
+    r_out = 1.5, x2 = −3 decreases by ≈0.023 from x1 = −2.5 to −2.49 — in skfuzzy itself too
+    (on 201-point universes)."""
+    fis = dataclasses.replace(spec.TVC, n_points_in=201, n_points_out=201)
+    s = spec.sample(fis, np.repeat([[3.0, 3.0, 15.0, 0.5, 1.5]], 2, axis=0))
     x1, x2 = np.array([-2.5, -2.49]), np.full(2, -3.0)
     for backend in (engine.evaluate, evaluate_reference):
         y = backend(s, x1, x2)

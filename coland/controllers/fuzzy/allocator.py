@@ -38,30 +38,41 @@ _RAD2DEG = 180.0 / math.pi
 
 
 @kernel
-def _inputs(X: np.ndarray, R: np.ndarray, k_h: float, lim: float, F: np.ndarray) -> None:
-    for i in range(X.shape[0]):
-        alpha_trim = R[i, sig.ALPHA_TRIM]
+def _inputs(X: np.ndarray, R: np.ndarray, k_h: float, lim: float, B: np.ndarray) -> None:
+    """FIS inputs into B (3 × 2n: input 1, input 2, output; TVC rows then elevator rows)."""
+    n = X.shape[0]
+    for i in range(n):
         g_cmd = gamma_command(X, R, i, k_h, lim)
         hdot_cmd = X[i, sig.V] * math.sin(g_cmd)
         dg = (X[i, sig.GAMMA] - g_cmd) * _RAD2DEG
-        F[0, i] = X[i, sig.HDOT] - hdot_cmd
-        F[1, i] = dg
-        F[3, i] = dg
-        F[4, i] = (X[i, sig.ALPHA] - alpha_trim) * _RAD2DEG
+        B[0, i] = X[i, sig.HDOT] - hdot_cmd
+        B[1, i] = dg
+        B[0, n + i] = dg
+        B[1, n + i] = (X[i, sig.ALPHA] - R[i, sig.ALPHA_TRIM]) * _RAD2DEG
 
 
 @kernel
-def _apply(U: np.ndarray, F: np.ndarray, R: np.ndarray, trim_t: np.ndarray) -> None:
+def _apply(U: np.ndarray, B: np.ndarray, R: np.ndarray, trim_t: np.ndarray) -> None:
     d = math.pi / 180.0
-    for i in range(U.shape[0]):
-        U[i, sig.TVC] = trim_t[i] + F[2, i] * d
-        U[i, sig.ELEVATOR] = R[i, sig.ELEV_TRIM] + F[5, i] * d
+    n = U.shape[0]
+    for i in range(n):
+        U[i, sig.TVC] = trim_t[i] + B[2, i] * d
+        U[i, sig.ELEVATOR] = R[i, sig.ELEV_TRIM] + B[2, n + i] * d
+
+
+def _rows_of(s: spec.Sampled, rows: np.ndarray) -> spec.Sampled:
+    """``s`` with its rows repeated as ``rows`` says (the reference backend takes one per pair)."""
+    names = ("u1", "u2", "uo", "mf1", "mf2", "mfo", "centers1", "centers2", "centerso",
+             "sigma1", "sigma2", "sigmao")
+    return spec.Sampled(fis=s.fis, **{k: np.ascontiguousarray(getattr(s, k)[rows]) for k in names})
 
 
 class FuzzyAllocator:
     """Elevator + TVC from the two FIS, batched over agents (one parameter row per agent)."""
 
-    TELEMETRY = FIS_COLUMNS
+    #: the rows of :meth:`telemetry`'s columns, in the order of the internal buffer
+    TELEMETRY = ("fis_tvc_in1", "fis_ele_in1", "fis_tvc_in2", "fis_ele_in2", "fis_tvc_out_deg",
+                 "fis_ele_out_deg")
 
     def __init__(self, params: np.ndarray, k_h_degpm: float, gamma_cmd_limit_deg: float,
                  backend: str = "fast") -> None:
@@ -75,11 +86,15 @@ class FuzzyAllocator:
 
     def _sample(self, n: int) -> None:
         rows = self.params if len(self.params) == n else np.repeat(self.params[:1], n, axis=0)
-        if len(rows) != n:  # pragma: no cover - guarded by check in reset
-            raise ValueError("one parameter row per agent, or one for all")
-        blocks = spec.split(rows)
+        # agents that share a parameter vector share its sampled sets (less memory to stream)
+        uniq, inv = np.unique(rows, axis=0, return_inverse=True)
+        inv = inv.reshape(-1).astype(np.int64)
+        blocks = spec.split(uniq)
         self._tvc = spec.sample(spec.TVC, blocks["tvc"])
         self._ele = spec.sample(spec.ELEVATOR, blocks["elevator"])
+        self._both = spec.stack(self._tvc, self._ele)  # one engine call for both FIS
+        self._rows_t = inv
+        self._rows = np.concatenate([inv, inv + len(uniq)])  # TVC rows, then elevator rows
         self._n = n
 
     def reset(self, trim: np.ndarray) -> None:
@@ -90,7 +105,8 @@ class FuzzyAllocator:
         if n != self._n:
             self._sample(n)
         self._trim_t = np.ascontiguousarray(trim[:, sig.TVC])
-        self.F = np.zeros((len(FIS_COLUMNS), n))  # one row per column of FIS_COLUMNS
+        self.B = np.zeros((3, 2 * n))  # input 1, input 2, output; TVC rows then elevator rows
+        self._view = self.B.reshape(6, n).T  # (n × 6) in TELEMETRY order, no copy
         if self.backend == "skfuzzy":
             from .reference import evaluate_reference
             self._eval = evaluate_reference
@@ -99,16 +115,16 @@ class FuzzyAllocator:
 
     def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
         """Write the elevator and TVC columns of ``U`` (absolute, rad)."""
-        F = self.F
-        _inputs(X, R, self.k_h, self.gamma_lim, F)
+        B = self.B
+        _inputs(X, R, self.k_h, self.gamma_lim, B)
         if self.backend == "fast":
-            evaluate(self._tvc, F[0], F[1], F[2])
-            evaluate(self._ele, F[3], F[4], F[5])
+            evaluate(self._both, B[0], B[1], B[2], self._rows)
         else:
-            F[2] = self._eval(self._tvc, F[0], F[1])
-            F[5] = self._eval(self._ele, F[3], F[4])
-        _apply(U, F, R, self._trim_t)
+            n, r = self._n, self._rows_t
+            B[2, :n] = self._eval(_rows_of(self._tvc, r), B[0, :n], B[1, :n])
+            B[2, n:] = self._eval(_rows_of(self._ele, r), B[0, n:], B[1, n:])
+        _apply(U, B, R, self._trim_t)
 
     def telemetry(self) -> np.ndarray:
-        """Last FIS inputs and outputs, (n_agents × len(FIS_COLUMNS))."""
-        return self.F.T
+        """Last FIS inputs and outputs, (n_agents × 6) in :attr:`TELEMETRY` order (a view)."""
+        return self._view

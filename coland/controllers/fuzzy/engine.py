@@ -97,15 +97,6 @@ def _peaks(mfo: np.ndarray, peak: np.ndarray) -> None:
 
 
 @kernel
-def _slopes(uo: np.ndarray, mfo: np.ndarray, slope: np.ndarray) -> None:
-    """numpy.interp's per-interval slopes (it precomputes them the same way for array input)."""
-    for r in range(mfo.shape[0]):
-        for m in range(mfo.shape[1]):
-            for k in range(mfo.shape[2] - 1):
-                slope[r, m, k] = (mfo[r, m, k + 1] - mfo[r, m, k]) / (uo[r, k + 1] - uo[r, k])
-
-
-@kernel
 def _above(mf: np.ndarray, r: int, m: int, k: int, y: float) -> bool:
     return mf[r, m, k] > y if y == 0.0 else mf[r, m, k] >= y
 
@@ -176,13 +167,13 @@ def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: i
 @kernel
 def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
               uo: np.ndarray, mfo: np.ndarray, co: np.ndarray, so: np.ndarray,
-              peak: np.ndarray, slope: np.ndarray, rules: np.ndarray, x1: np.ndarray,
+              peak: np.ndarray, rules: np.ndarray, rows: np.ndarray, x1: np.ndarray,
               x2: np.ndarray, out: np.ndarray, work: np.ndarray, iwork: np.ndarray) -> None:
-    n_rows = x1.shape[0]
+    n_eval = x1.shape[0]
     n_in = mf1.shape[1]
     n_out = mfo.shape[1]
     P = uo.shape[1]
-    ncm = n_out * (P - 1)  # most crossings there can be
+    ncm = (work.shape[0] - 2 * n_in - n_out - 3 * P) // 3  # most crossings there can be
     mu1 = work[0:n_in]
     mu2 = work[n_in:2 * n_in]
     cut = work[2 * n_in:2 * n_in + n_out]
@@ -195,10 +186,11 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
     has = iwork[n_out:2 * n_out]
     cidx = iwork[2 * n_out:2 * n_out + ncm]
     grid = iwork[2 * n_out + ncm:2 * n_out + 2 * ncm + P]
-    for r in range(n_rows):
-        a, b = x1[r], x2[r]
+    for e in range(n_eval):
+        r = rows[e]  # the sets (parameter row) this evaluation uses
+        a, b = x1[e], x2[e]
         if math.isnan(a) or math.isnan(b):
-            out[r] = 0.0
+            out[e] = 0.0
             continue
         # 1. clip to the universes
         a = max(min(a, u1[r, u1.shape[1] - 1]), u1[r, 0])
@@ -297,7 +289,7 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                         # when both are below the running max it cannot win, skip it
                         if max(f0, f1) * (1.0 + 1e-12) <= val:
                             continue
-                        mv = slope[r, m, jj] * (v - uo[r, jj]) + f0
+                        mv = (f1 - f0) / (uo[r, jj + 1] - uo[r, jj]) * (v - uo[r, jj]) + f0
                         if math.isnan(mv):
                             mv = _interp_at(uo, mfo, r, m, v, jj)
                     val = max(val, min(cut[m], mv))
@@ -312,7 +304,7 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
             total += val
             nm += 1
         if total == 0.0:
-            out[r] = 0.0
+            out[e] = 0.0
             continue
         # 5. skfuzzy's piecewise-linear centroid
         sma = 0.0
@@ -337,24 +329,24 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                     area = 0.5 * (xb - xa) * (ya + yb)
                 sma += moment * area
                 sa += area
-        out[r] = sma / max(sa, _EPS)
+        out[e] = sma / max(sa, _EPS)
 
 
 class _Prepared:
-    """Per-Sampled facts computed once: set peaks, interpolation slopes, work buffers."""
+    """Per-Sampled facts computed once: set peaks and work buffers (sized for two crossings per
+    set when every set is unimodal, as sampled Gaussians are)."""
 
     def __init__(self, s: Sampled) -> None:
         n, n_out, P = s.mfo.shape
         self.peak = np.empty((n, n_out), dtype=np.int64)
         _peaks(s.mfo, self.peak)
-        self.slope = np.empty((n, n_out, P - 1))
-        _slopes(s.uo, s.mfo, self.slope)
         n_in = s.mf1.shape[1]
-        ncm = n_out * (P - 1)
+        ncm = 2 * n_out if np.all(self.peak >= 0) else n_out * (P - 1)
         self.work = np.empty(2 * n_in + n_out + 3 * ncm + 3 * P)
         self.iwork = np.empty(2 * n_out + 2 * ncm + P, dtype=np.int64)
+        self.identity = np.arange(n, dtype=np.int64)
         self.args = (s.u1, s.mf1, s.u2, s.mf2, s.uo, s.mfo, s.centerso, s.sigmao, self.peak,
-                     self.slope, s.fis.rules)
+                     s.fis.rules)
 
 
 def _prepared(s: Sampled) -> _Prepared:
@@ -365,21 +357,25 @@ def _prepared(s: Sampled) -> _Prepared:
     return prep
 
 
-def evaluate(s: Sampled, x1: np.ndarray, x2: np.ndarray, out: np.ndarray | None = None
-             ) -> np.ndarray:
-    """Crisp output of the FIS for every row (row r uses the sets of row r of ``s``).
+def evaluate(s: Sampled, x1: np.ndarray, x2: np.ndarray, out: np.ndarray | None = None,
+             rows: np.ndarray | None = None) -> np.ndarray:
+    """Crisp output of the FIS for every input pair.
 
     Args:
-        s: Sampled sets for n rows (:func:`.spec.sample`).
+        s: Sampled sets (:func:`.spec.sample`), one parameter row each.
         x1, x2: Crisp inputs, shape (n,), in the FIS's input units (float arrays).
         out: Optional output buffer of shape (n,).
+        rows: Which row of ``s`` each input pair uses (int64, shape (n,)); default: pair i
+            uses row i. Agents that share parameters share one row (less memory to stream).
     """
-    n = s.u1.shape[0]
+    prep = _prepared(s)
+    if rows is None:
+        rows = prep.identity
+    n = rows.shape[0]
     if x1.shape != (n,) or x2.shape != (n,):
         raise ValueError(f"inputs must have shape ({n},), got {x1.shape} and {x2.shape}")
     if out is None:
         out = np.empty(n)
-    prep = _prepared(s)
-    _evaluate(*prep.args, np.ascontiguousarray(x1, dtype=float),
+    _evaluate(*prep.args, rows, np.ascontiguousarray(x1, dtype=float),
               np.ascontiguousarray(x2, dtype=float), out, prep.work, prep.iwork)
     return out

@@ -61,8 +61,8 @@ class FisDef:
     inputs: tuple[str, str]
     output: str
     rules: np.ndarray
-    n_points_in: int = 201
-    n_points_out: int = 201
+    n_points_in: int = 101
+    n_points_out: int = 101
 
 
 TVC = FisDef("tvc", ("hdot_dev_mps", "gamma_dev_deg"), "tvc_delta_deg", diagonal_rules())
@@ -178,3 +178,19 @@ def sample(fis: FisDef, block: np.ndarray) -> Sampled:
                    sigma1=np.array([r[0][3] for r in rows]),
                    sigma2=np.array([r[1][3] for r in rows]),
                    sigmao=np.array([r[2][3] for r in rows]))
+
+
+def stack(a: Sampled, b: Sampled) -> Sampled:
+    """The rows of ``a`` then those of ``b`` as one Sampled, so one engine call evaluates both
+    FIS (they must share the rule table and the universe resolutions)."""
+    if not (np.array_equal(a.fis.rules, b.fis.rules) and a.mf1.shape[1:] == b.mf1.shape[1:]
+            and a.mfo.shape[1:] == b.mfo.shape[1:]):
+        raise ValueError(f"cannot stack FIS {a.fis.name!r} and {b.fis.name!r}: rule tables or "
+                         "resolutions differ")
+
+    def cat(name: str) -> np.ndarray:
+        return np.ascontiguousarray(np.concatenate([getattr(a, name), getattr(b, name)]))
+
+    names = ("u1", "u2", "uo", "mf1", "mf2", "mfo", "centers1", "centers2", "centerso",
+             "sigma1", "sigma2", "sigmao")
+    return Sampled(fis=a.fis, **{n: cat(n) for n in names})
