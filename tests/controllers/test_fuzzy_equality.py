@@ -20,6 +20,7 @@ shows it gives the same numbers as the plain ``ControlSystem``. Runtime ≈ 15�
 skfuzzy (≈0.5 s to build a system, ≈2 ms per ``compute()`` with the cached order).
 """
 
+import dataclasses
 import os
 import subprocess
 import sys
