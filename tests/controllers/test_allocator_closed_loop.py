@@ -1,0 +1,58 @@
+"""The fuzzy allocator in the loop: scenario1 with the default vector, and its telemetry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coland.controllers.fuzzy import engine, spec
+from coland.harness.run import run_scenario
+from coland.harness.scenario import params_vector
+from coland.harness.telemetry import read_telemetry
+
+
+@pytest.fixture(scope="module")
+def fuzzy_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "s1"
+    return run_scenario("scenario1", out=out, figures=False)
+
+
+def test_shipped_scenario1_flies_the_fuzzy_allocator_with_the_default_vector(fuzzy_run):
+    fz = fuzzy_run.scenario.controller
+    assert fz.longitudinal == "fuzzy", "scenario1 flies the paper's controller"
+    assert params_vector(fz.fuzzy.params) == spec.DEFAULT.tolist(), "with the default vector"
+
+
+def test_actuators_stay_in_range_and_nothing_is_nan(fuzzy_run):
+    df = fuzzy_run.telemetry
+    num = df.select_dtypes("number")
+    assert not num.isna().any().any(), "no NaN anywhere in the fuzzy run's telemetry"
+    assert df["tvc_deg"].abs().max() <= 15.0, "|δT| within the paper's Figure 4 range (±15°)"
+    assert df["elevator_deg"].abs().max() <= 20.0, "|δe| within the Table 2 limit (±20°)"
+    assert fuzzy_run.metrics["fleet"]["landed_all"], "every agent lands"
+
+
+def test_logged_fis_values_equal_the_engine_re_evaluated_offline(fuzzy_run):
+    df = read_telemetry(fuzzy_run.run_dir / "telemetry.csv")
+    blocks = spec.split(spec.DEFAULT[None, :])
+    for fis, cols in ((spec.TVC, ("fis_tvc_in1", "fis_tvc_in2", "fis_tvc_out_deg")),
+                      (spec.ELEVATOR, ("fis_ele_in1", "fis_ele_in2", "fis_ele_out_deg"))):
+        s = spec.sample(fis, blocks[fis.name])
+        x1 = df[cols[0]].to_numpy()
+        x2 = df[cols[1]].to_numpy()
+        rows = np.zeros(len(df), dtype=np.int64)
+        again = engine.evaluate(s, x1, x2, rows=rows)
+        np.testing.assert_array_equal(
+            again, df[cols[2]].to_numpy(),
+            err_msg=f"{fis.name}: the CSV's output is the engine's output for the CSV's inputs")
+        assert np.abs(again).max() > 0.0, f"{fis.name}: the allocator actually works"
+
+
+def test_fis_inputs_are_the_documented_deviations(fuzzy_run):
+    df = fuzzy_run.telemetry
+    d = df[df["status"] == "flying"]
+    # both FIS see the same flight-path deviation; ḣ deviation ≈ V·(γ deviation in rad)
+    np.testing.assert_array_equal(d["fis_tvc_in2"], d["fis_ele_in1"],
+                                  err_msg="γ − γ_cmd feeds both FIS")
+    approx = d["speed_mps"] * np.radians(d["fis_tvc_in2"])
+    assert np.abs(d["fis_tvc_in1"] - approx).max() < 0.05, "ḣ − ḣ_cmd ≈ V (γ − γ_cmd) [m/s]"
