@@ -47,6 +47,7 @@ class GlideSlope:
         self._R[:, sig.SPEED_REF] = self.speed
         self._R[:, sig.Y_REF] = X0[:, sig.Y_]
         self._R[:, sig.PSI_REF] = X0[:, sig.PSI]
+        self._R[:, sig.H_CONS] = np.nan  # no coordination
 
     def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:
         """Reference matrix (layout ``signals.REF``) for the current state (reused array)."""

@@ -17,8 +17,9 @@ STATE = (
 X_, Y_, H, V, ALPHA, GAMMA, THETA, PHI, PSI, P, Q, R_, HDOT = range(len(STATE))
 
 REF = ("h_ref_m", "hdot_ref_mps", "gamma_ref_rad", "speed_ref_mps", "y_ref_m", "psi_ref_rad",
-       "elevator_trim_rad", "alpha_trim_rad")
-H_REF, HDOT_REF, GAMMA_REF, SPEED_REF, Y_REF, PSI_REF, ELEV_TRIM, ALPHA_TRIM = range(len(REF))
+       "elevator_trim_rad", "alpha_trim_rad", "h_cons_m")
+(H_REF, HDOT_REF, GAMMA_REF, SPEED_REF, Y_REF, PSI_REF, ELEV_TRIM, ALPHA_TRIM,
+ H_CONS) = range(len(REF))
 
 CMD = ("elevator_rad", "tvc_rad", "throttle", "aileron_rad", "rudder_rad")
 ELEVATOR, TVC, THROTTLE, AILERON, RUDDER = range(len(CMD))

@@ -229,6 +229,7 @@ class _Recorder:
         log.append(ticks, ticks * dt_s, b[:, 1].astype(np.intp), {
             "x_m": x[:, sig.X_], "y_m": x[:, sig.Y_], "h_m": x[:, sig.H],
             "speed_mps": x[:, sig.V], "alpha_deg": x[:, sig.ALPHA] * RAD2DEG,
+            "alpha_trim_deg": r[:, sig.ALPHA_TRIM] * RAD2DEG,
             "gamma_deg": x[:, sig.GAMMA] * RAD2DEG, "theta_deg": x[:, sig.THETA] * RAD2DEG,
             "phi_deg": x[:, sig.PHI] * RAD2DEG, "psi_deg": x[:, sig.PSI] * RAD2DEG,
             "q_degps": x[:, sig.Q] * RAD2DEG, "hdot_mps": x[:, sig.HDOT],
@@ -236,7 +237,8 @@ class _Recorder:
             "elevator_trim_deg": r[:, sig.ELEV_TRIM] * RAD2DEG,
             "tvc_deg": e[:, XE["tvc_rad"]] * RAD2DEG, "throttle": e[:, XE["throttle"]],
             "thrust_n": e[:, XE["thrust_n"]], "h_ref_m": r[:, sig.H_REF],
-            "hdot_ref_mps": r[:, sig.HDOT_REF], "wow": e[:, XE["wow_main"]].astype(np.int64),
+            "hdot_ref_mps": r[:, sig.HDOT_REF], "h_cons_m": r[:, sig.H_CONS],
+            "wow": e[:, XE["wow_main"]].astype(np.int64),
             "J1_cum": e[:, XE["J1_rad2s"]] * RAD2_TO_DEG2,
             "J2_cum": e[:, XE["J2_rad2s"]] * RAD2_TO_DEG2,
             **{name: g[:, k] for k, name in enumerate(EXTRA_COLUMNS) if name in log.columns},

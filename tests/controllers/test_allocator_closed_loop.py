@@ -25,7 +25,7 @@ def test_shipped_scenario1_flies_the_fuzzy_allocator_with_the_default_vector(fuz
 
 def test_actuators_stay_in_range_and_nothing_is_nan(fuzzy_run):
     df = fuzzy_run.telemetry
-    num = df.select_dtypes("number")
+    num = df.select_dtypes("number").drop(columns=["h_cons_m"])  # NaN without coordination
     assert not num.isna().any().any(), "no NaN anywhere in the fuzzy run's telemetry"
     assert df["tvc_deg"].abs().max() <= 15.0, "|δT| within the paper's Figure 4 range (±15°)"
     assert df["elevator_deg"].abs().max() <= 20.0, "|δe| within the Table 2 limit (±20°)"

@@ -17,8 +17,9 @@ from coland.harness.telemetry import (
 )
 
 SPEC_COLUMNS = (
-    "tick,time_s,agent,x_m,y_m,h_m,speed_mps,alpha_deg,gamma_deg,theta_deg,phi_deg,psi_deg,"
-    "q_degps,hdot_mps,nz_g,elevator_deg,elevator_trim_deg,tvc_deg,throttle,thrust_n,h_ref_m,hdot_ref_mps,wow,"
+    "tick,time_s,agent,x_m,y_m,h_m,speed_mps,alpha_deg,alpha_trim_deg,gamma_deg,theta_deg,"
+    "phi_deg,psi_deg,q_degps,hdot_mps,nz_g,elevator_deg,elevator_trim_deg,tvc_deg,throttle,"
+    "thrust_n,h_ref_m,hdot_ref_mps,h_cons_m,wow,"
     "J1_cum,J2_cum,status"
 ).split(",")
 VALUE_COLUMNS = [c for c in COLUMNS if c not in ("tick", "time_s", "agent", "status")]
