@@ -110,7 +110,7 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
     outcome = fly(fleet, sc, stack, log)
     wall = time.perf_counter() - t0
     df = log.to_frame()
-    metrics = compute_metrics(df, separation_threshold_m=sc.limits.separation_threshold_m or None)
+    metrics = metrics_for(df, sc)
     manifest = _manifest(sc, outcome, wall)
     run_dir: Path | None = None
     if write:
@@ -126,14 +126,39 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
                      run_dir=run_dir)
 
 
+def metrics_for(df: pd.DataFrame, scenario: Scenario) -> dict[str, Any]:
+    """The metrics of a telemetry table flown under ``scenario``: the one call that both a run
+    and a replay of its CSV make, so the two give identical metrics.json."""
+    return compute_metrics(df, separation_threshold_m=scenario.limits.separation_threshold_m
+                           or None)
+
+
 def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
-    """Draw the run's figures from its telemetry into ``folder``; return the files."""
-    from .plots import save_figure, trajectory_figure  # matplotlib only when drawing
+    """Draw the run's figures from its telemetry into ``folder`` (PNG, 150 dpi).
+
+    Files: ``states.png`` (the paper's Figures 3/5), ``actuators.png`` (Figures 4/6) and
+    ``trajectory.png`` (x–h with the obstacle). Existing files are replaced.
+
+    Returns:
+        The paths written, in that order.
+    """
+    from .plots import (  # matplotlib only when drawing
+        actuators_figure,
+        save_figure,
+        states_figure,
+        trajectory_figure,
+    )
 
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "trajectory.png"
-    save_figure(trajectory_figure(df, sc.obstacle, title=f"{sc.name}: {sc.description}"), path)
-    return [path]
+    title = f"{sc.name}: {sc.description}" if sc.description else sc.name
+    draw = {"states.png": lambda: states_figure(df, title=title),
+            "actuators.png": lambda: actuators_figure(df, title=title),
+            "trajectory.png": lambda: trajectory_figure(df, sc.obstacle, title=title)}
+    paths = []
+    for name, make in draw.items():  # one open figure at a time
+        save_figure(make(), folder / name, dpi=150)
+        paths.append(folder / name)
+    return paths
 
 
 def _git_commit() -> str | None:
