@@ -130,7 +130,7 @@ def metrics_for(df: pd.DataFrame, scenario: Scenario) -> dict[str, Any]:
     """The metrics of a telemetry table flown under ``scenario``: the one call that both a run
     and a replay of its CSV make, so the two give identical metrics.json."""
     return compute_metrics(df, separation_threshold_m=scenario.limits.separation_threshold_m
-                           or None)
+                           or None, obstacle=scenario.obstacle)
 
 
 def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:

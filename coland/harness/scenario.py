@@ -61,6 +61,7 @@ class AgentIC:
     r_degps: float = _f(0.0, lo=-360.0, hi=360.0)
     x_m: float = _f(0.0, lo=-1e6, hi=1e6)
     lane_offset_m: float = _f(0.0, lo=-1e4, hi=1e4)
+    offset_m: float = _f(0.0, lo=-1000.0, hi=1000.0)  # d_i: height offset from the leader
 
     @property
     def gamma_deg(self) -> float:
@@ -159,13 +160,15 @@ class FuzzyConfig:
     """The fuzzy control allocator: outer altitude loop (as the baseline's) and the FIS sets.
 
     γ_cmd = γ_ref + clip(k_h (h_ref − h), ±gamma_cmd_limit_deg); the FIS inputs are the
-    deviations from it (``controllers/fuzzy/spec.py``). ``backend``: ``fast`` (compiled,
+    deviations from it (``controllers/fuzzy/spec.py``). ``k_q_s``: the pitch-rate damper under
+    the allocator (δe += k_q q; the paper's FIS see no pitch rate). ``backend``: ``fast`` (compiled,
     default) or ``skfuzzy`` (the reference implementation, ~10⁴× slower).
     """
 
-    k_h_degpm: float = _f(0.1, lo=0.0, hi=10.0)
+    k_h_degpm: float = _f(0.3, lo=0.0, hi=10.0)
     gamma_cmd_limit_deg: float = _f(4.0, lo=0.0, hi=30.0, lo_open=True)
     backend: str = field(default="fast", metadata={"choices": ("fast", "skfuzzy")})
+    k_q_s: float = _f(0.5, lo=0.0, hi=100.0)
     params: FuzzyParams = field(default_factory=FuzzyParams)  # type: ignore[valid-type]
 
 
@@ -182,6 +185,41 @@ class ControllerConfig:
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
     autothrottle: AutothrottleGains = field(default_factory=AutothrottleGains)
     lateral: LateralGains = field(default_factory=LateralGains)
+
+
+GRAPHS = ("complete", "star", "chain", "ring", "custom")
+MODES = ("none", "consensus", "leader_follower")
+
+
+@dataclass(frozen=True)
+class CoordinationConfig:
+    """The coordination layer (``controllers/coordination.py``): which law, who leads, graph.
+
+    ``mode``: ``none`` (each agent holds its own glide), ``consensus`` (eq. 11 over the graph),
+    ``leader_follower`` (eq. 12, with the obstacle's repulsion on the leader). ``leader``: an
+    agent id (default the first agent). ``graph``: who hears whom — ``complete`` (every
+    follower hears every other agent), ``star`` (followers hear the leader), ``chain`` (each
+    follower hears the agent before it, the leader first), ``ring`` (each follower hears its
+    two neighbours in a ring through the leader), or ``custom`` with ``adjacency`` (n × n,
+    a_ij ≥ 0: agent i hears agent j; the leader's row is ignored). Every follower must have a
+    path to the leader.
+    """
+
+    mode: str = field(default="none", metadata={"choices": MODES})
+    leader: str = ""
+    graph: str = field(default="complete", metadata={"choices": GRAPHS})
+    adjacency: tuple[tuple[float, ...], ...] = ()
+    k_consensus_ps: float = _f(0.02, lo=0.0, hi=10.0)
+    lambda1_ps2: float = _f(4.0, lo=0.0, hi=100.0)
+    lambda2_ps: float = _f(4.0, lo=0.0, hi=100.0)
+    k_obstacle: float = _f(6e6, lo=0.0, hi=1e12)
+    obstacle_radius_m: float = _f(1000.0, lo=0.0, hi=1e5, lo_open=True)
+    max_sink_mps: float = _f(3.0, lo=0.0, hi=50.0, lo_open=True)
+    max_climb_mps: float = _f(3.0, lo=0.0, hi=50.0, lo_open=True)
+    max_accel_mps2: float = _f(1.0, lo=0.0, hi=50.0, lo_open=True)
+    flare_height_m: float = _f(25.0, lo=0.0, hi=500.0, lo_open=True)
+    touchdown_sink_mps: float = _f(0.3, lo=0.0, hi=10.0, lo_open=True)
+    gear_height_m: float = _f(0.32, lo=0.0, hi=10.0)
 
 
 @dataclass(frozen=True)
@@ -213,6 +251,7 @@ class Scenario:
     ground_elevation_m: float = _f(0.0, lo=-500.0, hi=9000.0)
     obstacle: Obstacle | None = None
     glide: Glide = field(default_factory=Glide)
+    coordination: CoordinationConfig = field(default_factory=CoordinationConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     limits: Limits = field(default_factory=Limits)
 
@@ -264,8 +303,9 @@ def _type_error(value: Any, tp: Any, name: str) -> str | None:
         if not isinstance(value, tuple):
             return f"{name}: expected a tuple of {_type_name(item)}, got {type(value).__name__}"
         for i, v in enumerate(value):
-            if not isinstance(v, item):
-                return f"{name}[{i}]: expected {_type_name(item)}, got {type(v).__name__}"
+            bad = _type_error(v, item, f"{name}[{i}]")
+            if bad:
+                return bad
         return None
     ok = {float: lambda v: isinstance(v, int | float) and not isinstance(v, bool),
           int: lambda v: isinstance(v, int) and not isinstance(v, bool)}.get(
@@ -308,7 +348,74 @@ def _validate(obj: Any, prefix: str) -> list[str]:
                           f"divide rate_hz {obj.rate_hz}")
         if obj.log_divisor > 0 and obj.rate_hz % obj.log_divisor:
             errors.append(f"log_divisor: {obj.log_divisor} does not divide rate_hz {obj.rate_hz}")
+        if isinstance(obj.coordination, CoordinationConfig) and obj.agents and \
+                all(isinstance(a, AgentIC) for a in obj.agents):
+            errors += _coordination_errors(obj)
     return errors
+
+
+def adjacency_matrix(sc: Scenario) -> list[list[float]]:
+    """The n × n "hears" matrix of the scenario's graph (leader's row all zero)."""
+    c = sc.coordination
+    ids = sc.agent_ids
+    n = len(ids)
+    L = ids.index(c.leader) if c.leader else 0
+    A = [[0.0] * n for _ in range(n)]
+    order = [L] + [i for i in range(n) if i != L]
+    for i in range(n):
+        if i == L:
+            continue
+        if c.graph == "complete":
+            A[i] = [0.0 if j == i else 1.0 for j in range(n)]
+        elif c.graph == "star":
+            A[i][L] = 1.0
+        elif c.graph == "chain":
+            A[i][order[order.index(i) - 1]] = 1.0
+        elif c.graph == "ring":
+            k = order.index(i)
+            A[i][order[k - 1]] = 1.0
+            A[i][order[(k + 1) % n]] = 1.0
+        else:
+            A[i] = [float(v) for v in c.adjacency[i]]
+    return A
+
+
+def _coordination_errors(sc: Scenario) -> list[str]:
+    c = sc.coordination
+    ids = sc.agent_ids
+    n = len(ids)
+    if c.leader and c.leader not in ids:
+        return [f"coordination.leader: {c.leader!r} is not an agent id "
+                f"(agents: {', '.join(ids)})"]
+    if c.mode == "none":
+        return []
+    if c.graph == "custom":
+        if len(c.adjacency) != n or any(len(row) != n for row in c.adjacency):
+            return [f"coordination.adjacency: expected a {n} × {n} matrix for {n} agents"]
+        for i, row in enumerate(c.adjacency):
+            for j, v in enumerate(row):
+                if not math.isfinite(v) or v < 0:
+                    return [f"coordination.adjacency[{i}][{j}]: must be a finite number >= 0 "
+                            f"(got {v})"]
+    elif c.adjacency:
+        return ["coordination.adjacency: given, but graph is not 'custom'"]
+    if c.mode != "consensus":
+        return []
+    A = adjacency_matrix(sc)
+    L = ids.index(c.leader) if c.leader else 0
+    reach = {L}
+    changed = True
+    while changed:  # agents whose information reaches the leader (i hears j, j in reach)
+        changed = False
+        for i in range(n):
+            if i not in reach and any(A[i][j] > 0 for j in reach):
+                reach.add(i)
+                changed = True
+    cut_off = [ids[i] for i in range(n) if i not in reach]
+    if cut_off:
+        return [f"coordination.graph: not connected: {', '.join(cut_off)} cannot hear the "
+                f"leader {ids[L]} through the graph"]
+    return []
 
 
 def _check_value(value: Any, f: dataclasses.Field, name: str) -> list[str]:

@@ -12,12 +12,18 @@ import dataclasses
 import numpy as np
 
 from ..controllers.autothrottle import Autothrottle
+from ..controllers.coordination import (
+    CONSENSUS,
+    LEADER_FOLLOWER,
+    CoordinationParams,
+    Coordinator,
+)
 from ..controllers.fuzzy.allocator import FuzzyAllocator
 from ..controllers.glide import GlideSlope
 from ..controllers.lateral import LateralHold
 from ..controllers.pid import PidLongitudinal
 from .fleet import Stack
-from .scenario import Scenario, params_vector
+from .scenario import Scenario, adjacency_matrix, params_vector
 
 
 def build_stack(sc: Scenario) -> Stack:
@@ -28,11 +34,33 @@ def build_stack(sc: Scenario) -> Stack:
     elif cfg.longitudinal == "fuzzy":
         fz = cfg.fuzzy
         longitudinal = FuzzyAllocator(np.array(params_vector(fz.params)), fz.k_h_degpm,
-                                      fz.gamma_cmd_limit_deg, fz.backend)
+                                      fz.gamma_cmd_limit_deg, fz.backend, fz.k_q_s)
     else:  # pragma: no cover - the scenario loader admits only known names
         raise ValueError(f"unknown longitudinal controller {cfg.longitudinal!r}")
     return Stack(
-        reference=GlideSlope(sc.glide.gamma_deg, sc.glide.speed_mps),
+        reference=_reference(sc),
         controllers=[longitudinal, Autothrottle(**dataclasses.asdict(cfg.autothrottle)),
                      LateralHold(**dataclasses.asdict(cfg.lateral))],
     )
+
+
+def _reference(sc: Scenario) -> GlideSlope | Coordinator:
+    """The reference layer: each agent's own glide, or the coordination layer."""
+    c = sc.coordination
+    if c.mode == "none":
+        return GlideSlope(sc.glide.gamma_deg, sc.glide.speed_mps)
+    ids = sc.agent_ids
+    params = CoordinationParams(
+        mode=CONSENSUS if c.mode == "consensus" else LEADER_FOLLOWER,
+        leader=ids.index(c.leader) if c.leader else 0,
+        adjacency=np.array(adjacency_matrix(sc)),
+        offsets_m=np.array([a.offset_m for a in sc.agents]),
+        k_consensus_ps=c.k_consensus_ps, lambda1_ps2=c.lambda1_ps2, lambda2_ps=c.lambda2_ps,
+        k_obstacle=c.k_obstacle, obstacle_radius_m=c.obstacle_radius_m,
+        gamma_deg=sc.glide.gamma_deg, speed_mps=sc.glide.speed_mps,
+        max_sink_mps=c.max_sink_mps, max_climb_mps=c.max_climb_mps,
+        max_accel_mps2=c.max_accel_mps2, flare_height_m=c.flare_height_m,
+        touchdown_sink_mps=c.touchdown_sink_mps, gear_height_m=c.gear_height_m)
+    ob = sc.obstacle
+    obstacle = None if ob is None else (ob.x_m, ob.top_m, ob.length_m)
+    return Coordinator(params, sc.dt_s * sc.controller.rate_divisor, obstacle)

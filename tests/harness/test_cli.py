@@ -133,7 +133,8 @@ def test_good_run_writes_complete_folder_and_summary(tmp_path: Path):
     assert all(r[1] == "time_limit" for r in rows.values()), "a 5 s run ends at the time limit"
     assert lines[-1].startswith("fleet: landed_all no"), "fleet line, nobody landed in 5 s"
     files = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
-    assert files == ["figures", "figures/trajectory.png", "manifest.json", "metrics.json",
+    assert files == ["figures", "figures/actuators.png", "figures/states.png",
+                     "figures/trajectory.png", "manifest.json", "metrics.json",
                      "telemetry.csv"], "telemetry, manifest, metrics and the figure"
     assert not partial_path(out).exists(), "no .partial sibling"
     manifest = json.loads((out / "manifest.json").read_text())

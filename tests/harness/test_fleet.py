@@ -15,7 +15,7 @@ import pytest
 
 from coland.harness.fleet import Fleet, fly
 from coland.harness.run import run_scenario
-from coland.harness.scenario import Limits, load_scenario
+from coland.harness.scenario import CoordinationConfig, Limits, load_scenario
 from coland.harness.stack import build_stack
 from coland.harness.telemetry import TelemetryLog, write_csv
 
@@ -24,8 +24,10 @@ GEAR_M = 0.32  # CG height above the wheels when they touch (aircraft README)
 
 
 def _pid(sc):
-    """The scenario flown by the baseline PID (the shipped scenarios fly the fuzzy allocator)."""
-    return sc.replace(controller=dataclasses.replace(sc.controller, longitudinal="pid"))
+    """The scenario flown by the baseline PID, each agent on its own glide (the shipped
+    scenarios fly the fuzzy allocator with coordination)."""
+    return sc.replace(controller=dataclasses.replace(sc.controller, longitudinal="pid"),
+                      coordination=CoordinationConfig())
 
 
 def _fly(sc, fleet=None):
@@ -42,7 +44,7 @@ def full_scenario1():
 
 @pytest.mark.parametrize("controller", ["pid", "fuzzy"])
 def test_sixty_second_glide_holds_gamma_and_speed(controller):
-    sc = load_scenario("scenario1").replace(duration_s=60.0)
+    sc = load_scenario("scenario1").replace(duration_s=60.0, coordination=CoordinationConfig())
     sc = sc.replace(controller=dataclasses.replace(sc.controller, longitudinal=controller))
     out, df = _fly(sc)
     assert out.termination == ["time_limit"] * 3, "60 s from 460-560 m: nobody lands"
@@ -83,7 +85,8 @@ def test_scenario1_lands_every_agent_where_the_glide_meets_the_ground(full_scena
 
 
 def test_agent_flies_the_same_alone_or_with_others():
-    sc = load_scenario("scenario1").replace(duration_s=20.0)
+    # without coordination: this checks that the FDM instances do not interact
+    sc = load_scenario("scenario1").replace(duration_s=20.0, coordination=CoordinationConfig())
     alone = sc.replace(agents=(sc.agents[2],))
     _, df3 = _fly(sc)
     _, df1 = _fly(alone)

@@ -13,6 +13,11 @@ height, ``controllers/trim_schedule.py``): the elevator increment is taken aroun
 schedule the equilibrium's drift along the descent (≈0.5° of elevator from 560 m to the ground)
 would have to be held by a standing error.
 
+The paper's FIS see no pitch rate, and a static map of (γ, α) deviations cannot damp the short
+period: above a modest gain the loop oscillates. So, our choice, a pitch-rate damper
+δe += k_q q (the baseline's, ``k_q_s``) sits under the allocator; its deflection is part of δe
+and counts in J1.
+
 Inputs (deviations, state − command; positive = too high, which needs a positive, nose-down
 increment): TVC FIS (ḣ − ḣ_cmd [m/s], γ − γ_cmd [deg]); elevator FIS (γ − γ_cmd [deg],
 α − α_trim [deg]). Outputs ΔδT, Δδe [deg]. The last inputs and outputs are kept for telemetry
@@ -52,12 +57,13 @@ def _inputs(X: np.ndarray, R: np.ndarray, k_h: float, lim: float, B: np.ndarray)
 
 
 @kernel
-def _apply(U: np.ndarray, B: np.ndarray, R: np.ndarray, trim_t: np.ndarray) -> None:
+def _apply(U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray, trim_t: np.ndarray,
+           k_q: float) -> None:
     d = math.pi / 180.0
     n = U.shape[0]
     for i in range(n):
         U[i, sig.TVC] = trim_t[i] + B[2, i] * d
-        U[i, sig.ELEVATOR] = R[i, sig.ELEV_TRIM] + B[2, n + i] * d
+        U[i, sig.ELEVATOR] = R[i, sig.ELEV_TRIM] + B[2, n + i] * d + k_q * X[i, sig.Q]
 
 
 def _rows_of(s: spec.Sampled, rows: np.ndarray) -> spec.Sampled:
@@ -75,13 +81,14 @@ class FuzzyAllocator:
                  "fis_ele_out_deg")
 
     def __init__(self, params: np.ndarray, k_h_degpm: float, gamma_cmd_limit_deg: float,
-                 backend: str = "fast") -> None:
+                 backend: str = "fast", k_q_s: float = 0.0) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"unknown fuzzy backend {backend!r} (expected one of {BACKENDS})")
         self.params = spec.check_vector(params)
         self.k_h = math.radians(k_h_degpm)
         self.gamma_lim = math.radians(gamma_cmd_limit_deg)
         self.backend = backend
+        self.k_q = k_q_s
         self._n = -1
 
     def _sample(self, n: int) -> None:
@@ -123,7 +130,7 @@ class FuzzyAllocator:
             n, r = self._n, self._rows_t
             B[2, :n] = self._eval(_rows_of(self._tvc, r), B[0, :n], B[1, :n])
             B[2, n:] = self._eval(_rows_of(self._ele, r), B[0, n:], B[1, n:])
-        _apply(U, B, R, self._trim_t)
+        _apply(U, B, X, R, self._trim_t, self.k_q)
 
     def telemetry(self) -> np.ndarray:
         """Last FIS inputs and outputs, (n_agents × 6) in :attr:`TELEMETRY` order (a view)."""

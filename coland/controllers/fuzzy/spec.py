@@ -83,19 +83,20 @@ class Variable:
 
 
 #: The 10 decision variables, in vector order, with their bounds (the one place they are set).
-#: The defaults were tuned by hand-guided random search (README, "Fuzzy allocator"): stable,
-#: overshoot < 10 % on a 10-30 m altitude step, less J1 + J2 than the baseline on scenario1.
+#: The defaults were tuned by hand-guided search on the two shipped scenarios (with the pitch
+#: damper and coordination of those scenarios): every agent lands together (spread < 1 s) with
+#: a sink below 1 m/s, clears the obstacle, |δT| well inside ±15°.
 VARIABLES = (
     Variable("tvc_in1_span_mps", 0.5, 10.0, 5.0, "TVC FIS: span of ḣ deviation [m/s]"),
     Variable("tvc_in2_span_deg", 0.5, 10.0, 5.5, "TVC FIS: span of γ deviation [deg]"),
     Variable("tvc_out_span_deg", 1.0, 15.0, 2.5, "TVC FIS: span of ΔδT [deg]"),
     Variable("tvc_in_sigma_ratio", 0.2, 1.5, 1.2, "TVC FIS: input σ / set spacing"),
     Variable("tvc_out_sigma_ratio", 0.2, 1.5, 1.4, "TVC FIS: output σ / set spacing"),
-    Variable("ele_in1_span_deg", 0.5, 10.0, 5.0, "elevator FIS: span of γ deviation [deg]"),
+    Variable("ele_in1_span_deg", 0.5, 10.0, 2.0, "elevator FIS: span of γ deviation [deg]"),
     Variable("ele_in2_span_deg", 0.5, 10.0, 8.0, "elevator FIS: span of α deviation [deg]"),
-    Variable("ele_out_span_deg", 1.0, 20.0, 3.5, "elevator FIS: span of Δδe [deg]"),
-    Variable("ele_in_sigma_ratio", 0.2, 1.5, 1.2, "elevator FIS: input σ / set spacing"),
-    Variable("ele_out_sigma_ratio", 0.2, 1.5, 0.3, "elevator FIS: output σ / set spacing"),
+    Variable("ele_out_span_deg", 1.0, 20.0, 10.0, "elevator FIS: span of Δδe [deg]"),
+    Variable("ele_in_sigma_ratio", 0.2, 1.5, 1.0, "elevator FIS: input σ / set spacing"),
+    Variable("ele_out_sigma_ratio", 0.2, 1.5, 0.5, "elevator FIS: output σ / set spacing"),
 )
 NAMES = tuple(v.name for v in VARIABLES)
 LOWER = np.array([v.lower for v in VARIABLES])

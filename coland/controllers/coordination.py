@@ -1,0 +1,172 @@
+"""Coordination: every agent's altitude reference, from consensus or leader–follower laws.
+
+The reference of agent i is a state (r_i altitude [m], v_i vertical speed [m/s]) integrated at
+the controller rate; the controllers then track it (``guidance.gamma_command``):
+h_ref = r_i, ḣ_ref = v_i, γ_ref = asin(v_i / V_ref).
+
+* **Leader** (both modes; the paper's eq. 12, unit gains): it tracks the descent profile q_d, the
+  3° glide line from its initial condition, r̈_L = q̈_d + (q̇_d − v_L) + (q_d − r_L) + u_o, with
+  the obstacle's repulsion u_o = k (q_L − q_o)/ρ² (1/ρ − 1/ρ_a) for ρ ≤ ρ_a, ρ = ‖q_L − q_o‖
+  the distance in the x–h plane from the leader to the obstacle's top q_o = (x_o, z_o). Our
+  reading (the paper is silent): the leader's reference moves only vertically and a ground
+  obstacle can only be passed by climbing, so the whole magnitude k/ρ (1/ρ − 1/ρ_a) of that
+  push acts upward, and only until the leader has passed the obstacle (a potential field would
+  otherwise keep pushing with the obstacle behind).
+* **Consensus** followers (eq. 11): ṙ_i = v_nom + k Σ_j a_ij (r_j − r_i): the nominal glide sink
+  plus the agreement term over the communication graph (a_ij > 0: i hears j; the leader hears
+  nobody). ``v_i`` is that rate.
+* **Leader–follower** followers (eq. 12): r̈_i = λ1 (r_L − r_i − d_i) + λ2 (v_L − v_i).
+
+Every reference is bounded: vertical speed within [−max_sink, max_climb], acceleration within
+±max_accel, and — the **flare** — near the ground the sink may not exceed the flare envelope
+(w + h_c)/τ, w the aircraft's own wheel height, which decays the glide sink exponentially to
+the touchdown sink: τ = h_flare / (sink_glide − sink_td), h_c = sink_td τ. Below the flare
+height the reference altitude follows the aircraft (only the sink rate is commanded, the same
+law for every agent), so an aircraft that lags its reference does not dive after it into the
+ground. The consensus target
+of agent i (telemetry ``h_cons_m``) is r_L + d_i.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import signals as sig
+from .jit import kernel
+from .trim_schedule import TrimSchedule, lookup
+
+CONSENSUS = 0
+LEADER_FOLLOWER = 1
+
+
+@dataclass(frozen=True)
+class CoordinationParams:
+    """Gains and limits of the coordination layer (units in the names)."""
+
+    mode: int
+    leader: int
+    adjacency: np.ndarray  # (n × n), a_ij ≥ 0, row i = whom agent i hears
+    offsets_m: np.ndarray  # (n,) d_i
+    k_consensus_ps: float
+    lambda1_ps2: float
+    lambda2_ps: float
+    k_obstacle: float
+    obstacle_radius_m: float
+    gamma_deg: float
+    speed_mps: float
+    max_sink_mps: float
+    max_climb_mps: float
+    max_accel_mps2: float
+    flare_height_m: float
+    touchdown_sink_mps: float
+    gear_height_m: float
+
+
+@kernel
+def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: np.ndarray,
+                d: np.ndarray, mode: int, leader: int, p: np.ndarray, ob: np.ndarray,
+                h0L: float, x0L: float, dt: float, lo: np.ndarray, step: np.ndarray,
+                count: np.ndarray, elev: np.ndarray, alpha: np.ndarray) -> None:
+    """One step of every agent's reference; fills R. ``p`` = [k, λ1, λ2, k_o, ρ_a, tan γ,
+    V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide]; ``ob`` = [present, x_o,
+    z_o, half length]."""
+    n = X.shape[0]
+    k_c, lam1, lam2, k_o, rho_a, tan_g, v_ref = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    max_sink, max_climb, max_acc, tau, h_c, gear, sink_g, h_flare = (
+        p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14])
+    rL, vL = r[leader], v[leader]
+    # the leader: eq. 12 on the glide profile q_d(x), plus the obstacle's push
+    xL = X[leader, sig.X_]
+    q_d = h0L + tan_g * (xL - x0L)
+    qd_dot = tan_g * X[leader, sig.V]
+    acc_L = (qd_dot - vL) + (q_d - rL)
+    if ob[0] > 0.0 and xL <= ob[1] + ob[3]:
+        rho = math.sqrt((xL - ob[1]) ** 2 + (rL - ob[2]) ** 2)
+        if 0.0 < rho <= rho_a:
+            acc_L += k_o / rho * (1.0 / rho - 1.0 / rho_a)
+    new_v = np.empty(n)
+    for i in range(n):
+        if i == leader:
+            acc = acc_L
+            acc = min(max(acc, -max_acc), max_acc)
+            vi = v[i] + acc * dt
+        elif mode == LEADER_FOLLOWER:
+            acc = lam1 * (rL - r[i] - d[i]) + lam2 * (vL - v[i])
+            acc = min(max(acc, -max_acc), max_acc)
+            vi = v[i] + acc * dt
+        else:  # consensus: first order on the reference altitude (eq. 11)
+            u = 0.0
+            for j in range(n):
+                u += A[i, j] * (r[j] - r[i])
+            vi = -sink_g + k_c * u
+            vi = min(max(vi, v[i] - max_acc * dt), v[i] + max_acc * dt)
+        # bounds: vertical speed, and the flare envelope at the aircraft's own wheel height
+        w = max(X[i, sig.H] - gear, 0.0)
+        sink_cap = min(max_sink, (w + h_c) / tau)
+        new_v[i] = min(max(vi, -sink_cap), max_climb)
+    for i in range(n):
+        v[i] = new_v[i]
+        if X[i, sig.H] - gear < h_flare:
+            r[i] = X[i, sig.H]  # in the flare only the sink rate is commanded
+        r[i] = r[i] + v[i] * dt
+        R[i, sig.H_REF] = r[i]
+        R[i, sig.HDOT_REF] = v[i]
+        R[i, sig.GAMMA_REF] = math.asin(min(max(v[i] / v_ref, -1.0), 1.0))
+        R[i, sig.H_CONS] = r[leader] + d[i]
+        R[i, sig.ELEV_TRIM] = lookup(lo, step, count, elev, i, X[i, sig.H])
+        R[i, sig.ALPHA_TRIM] = lookup(lo, step, count, alpha, i, X[i, sig.H])
+
+
+class Coordinator:
+    """The coordination layer as the fleet's reference: ``reset(X0, schedule)``, then
+    ``reference(X, t)`` once per controller tick (it advances the reference states by dt)."""
+
+    def __init__(self, params: CoordinationParams, dt_s: float,
+                 obstacle: tuple[float, float, float] | None = None) -> None:
+        self.p = params
+        self.dt = dt_s
+        P = params
+        sink_g = P.speed_mps * math.sin(math.radians(-P.gamma_deg))
+        tau = P.flare_height_m / max(sink_g - P.touchdown_sink_mps, 1e-6)
+        self._pvec = np.array([P.k_consensus_ps, P.lambda1_ps2, P.lambda2_ps, P.k_obstacle,
+                               P.obstacle_radius_m, math.tan(math.radians(P.gamma_deg)),
+                               P.speed_mps, P.max_sink_mps, P.max_climb_mps, P.max_accel_mps2,
+                               tau, P.touchdown_sink_mps * tau, P.gear_height_m, sink_g,
+                               P.flare_height_m])
+        self._ob = (np.zeros(4) if obstacle is None
+                    else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2]]))
+        self._A = np.ascontiguousarray(params.adjacency, dtype=float)
+        self._d = np.ascontiguousarray(params.offsets_m, dtype=float)
+
+    def reset(self, X0: np.ndarray, schedule: TrimSchedule) -> None:
+        """Start every reference at its agent's state; the glide profile at the leader's IC."""
+        self._s = schedule
+        n = len(X0)
+        self._r = X0[:, sig.H].copy()
+        self._v = X0[:, sig.HDOT].copy()
+        L = self.p.leader
+        self._h0L = float(X0[L, sig.H])
+        self._x0L = float(X0[L, sig.X_])
+        self._R = np.zeros((n, len(sig.REF)))
+        self._R[:, sig.SPEED_REF] = self.p.speed_mps
+        self._R[:, sig.Y_REF] = X0[:, sig.Y_]
+        self._R[:, sig.PSI_REF] = X0[:, sig.PSI]
+        self._t = 0.0
+        self._fill(X0, 0.0)
+
+    def _fill(self, X: np.ndarray, dt: float) -> None:
+        s = self._s
+        _coordinate(X, self._R, self._r, self._v, self._A, self._d, self.p.mode, self.p.leader,
+                    self._pvec, self._ob, self._h0L, self._x0L, dt, s.lo_m, s.step_m, s.count,
+                    s.elevator_rad, s.alpha_rad)
+
+    def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:
+        """The reference matrix at time ``t_s``: advanced by one controller step when time has
+        moved on since the last call (called once per controller tick)."""
+        if t_s > self._t + 1e-9:
+            self._fill(X, self.dt)
+            self._t = t_s
+        return self._R
