@@ -15,7 +15,8 @@ h_ref = r_i, ḣ_ref = v_i, γ_ref = asin(v_i / V_ref).
 * **Consensus** followers (eq. 11): ṙ_i = v_nom + k Σ_j a_ij (r_j − r_i): the nominal glide sink
   plus the agreement term over the communication graph (a_ij > 0: i hears j; the leader hears
   nobody). ``v_i`` is that rate.
-* **Leader–follower** followers (eq. 12): r̈_i = λ1 (r_L − r_i − d_i) + λ2 (v_L − v_i).
+* **Leader–follower** followers (eq. 12): r̈_i = λ1 (r_L − r_i − d_i) + λ2 (v_L − v_i), with the
+  paper's d_i = −``offset_m``: an agent's ``offset_m`` is how far above the leader it flies.
 
 Every reference is bounded: vertical speed within [−max_sink, max_climb], acceleration within
 ±max_accel, and — the **flare** — near the ground the sink may not exceed the flare envelope
@@ -24,7 +25,8 @@ the touchdown sink: τ = h_flare / (sink_glide − sink_td), h_c = sink_td τ. B
 height the reference altitude follows the aircraft (only the sink rate is commanded, the same
 law for every agent), so an aircraft that lags its reference does not dive after it into the
 ground. The consensus target
-of agent i (telemetry ``h_cons_m``) is r_L + d_i.
+of agent i (telemetry ``h_cons_m``) is r_L + offset_i (leader–follower) or r_L (consensus, where
+offsets are not used).
 """
 
 from __future__ import annotations
@@ -94,7 +96,7 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
         elif mode == LEADER_FOLLOWER:
-            acc = lam1 * (rL - r[i] - d[i]) + lam2 * (vL - v[i])
+            acc = lam1 * (rL + d[i] - r[i]) + lam2 * (vL - v[i])
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
         else:  # consensus: first order on the reference altitude (eq. 11)
@@ -115,7 +117,7 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
         R[i, sig.H_REF] = r[i]
         R[i, sig.HDOT_REF] = v[i]
         R[i, sig.GAMMA_REF] = math.asin(min(max(v[i] / v_ref, -1.0), 1.0))
-        R[i, sig.H_CONS] = r[leader] + d[i]
+        R[i, sig.H_CONS] = r[leader] + (d[i] if mode == LEADER_FOLLOWER else 0.0)
         R[i, sig.ELEV_TRIM] = lookup(lo, step, count, elev, i, X[i, sig.H])
         R[i, sig.ALPHA_TRIM] = lookup(lo, step, count, alpha, i, X[i, sig.H])
 

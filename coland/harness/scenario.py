@@ -61,7 +61,7 @@ class AgentIC:
     r_degps: float = _f(0.0, lo=-360.0, hi=360.0)
     x_m: float = _f(0.0, lo=-1e6, hi=1e6)
     lane_offset_m: float = _f(0.0, lo=-1e4, hi=1e4)
-    offset_m: float = _f(0.0, lo=-1000.0, hi=1000.0)  # d_i: height offset from the leader
+    offset_m: float = _f(0.0, lo=-1000.0, hi=1000.0)  # leader-follower: height above the leader
 
     @property
     def gamma_deg(self) -> float:
