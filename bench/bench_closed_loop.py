@@ -48,8 +48,12 @@ def main() -> None:
     ap.add_argument("--scenario", default="scenario1")
     ap.add_argument("--rate-divisor", type=int, default=None,
                     help="controller rate divisor (default: the scenario's)")
+    ap.add_argument("--controller", default=None, help="fuzzy or pid (default: the scenario's)")
     args = ap.parse_args()
     sc = load_scenario(args.scenario).replace(duration_s=args.duration)
+    if args.controller is not None:
+        sc = sc.replace(controller=dataclasses.replace(sc.controller,
+                                                       longitudinal=args.controller))
     if args.rate_divisor is not None:
         sc = sc.replace(controller=dataclasses.replace(sc.controller,
                                                        rate_divisor=args.rate_divisor))
@@ -62,7 +66,8 @@ def main() -> None:
         br.append(bare(fleet, sc, n))
     c, b = statistics.median(cl), statistics.median(br)
     n = sc.n_ticks
-    print(f"scenario {sc.name}: {len(sc.agents)} agents, {n} ticks at {sc.rate_hz} Hz, "
+    print(f"scenario {sc.name} ({sc.controller.longitudinal}): {len(sc.agents)} agents, "
+          f"{n} ticks at {sc.rate_hz} Hz, "
           f"controller every {sc.controller.rate_divisor} tick(s), log every {sc.log_divisor}")
     print(f"closed loop: {c:.3f} s  ({c / n * 1e6:.1f} us/tick)")
     print(f"bare JSBSim: {b:.3f} s  ({b / n * 1e6:.1f} us/tick)")

@@ -1,0 +1,70 @@
+"""Regenerate the README's results: figures of both scenarios and the metrics tables.
+
+    python docs/make_readme_results.py [--runs runs/readme]
+
+Flies scenario1 and scenario2 with the shipped fuzzy allocator and with the PID baseline, copies
+each fuzzy run's figures to docs/figures/, and prints the Markdown tables the README shows
+(per-agent metrics of both scenarios, and `coland compare` of fuzzy vs baseline).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+from pathlib import Path
+
+from coland.harness.compare import format_table, summarize
+from coland.harness.run import run_scenario
+
+HERE = Path(__file__).resolve().parent
+AGENT_COLS = (("termination", "termination", "s"), ("touchdown_time_s", "t_td [s]", ".2f"),
+              ("touchdown_x_m", "x_td [m]", ".1f"),
+              ("touchdown_sink_rate_mps", "sink [m/s]", ".2f"), ("J1", "J1 [deg²s]", ".3f"),
+              ("J2", "J2 [deg²s]", ".3f"), ("max_abs_tvc_deg", "max abs δT [deg]", ".2f"),
+              ("max_load_factor_g", "max n [g]", ".3f"),
+              ("max_alpha_dev_deg", "max abs α−α_trim [deg]", ".2f"),
+              ("overshoot_pct", "overshoot [%]", ".1f"), ("rise_time_s", "rise [s]", ".1f"),
+              ("min_obstacle_clearance_m", "clearance [m]", ".1f"))
+
+
+def agent_table(metrics: dict) -> str:
+    """Markdown table of the per-agent metrics, then the fleet line."""
+    heads = ["agent"] + [h for _, h, _ in AGENT_COLS]
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for aid, m in metrics["agents"].items():
+        cells = [aid] + ["-" if m.get(k) is None else format(m[k], s) for k, _, s in AGENT_COLS]
+        lines.append("| " + " | ".join(cells) + " |")
+    f = metrics["fleet"]
+    clearance = f["min_obstacle_clearance_m"]
+    clearance_txt = "-" if clearance is None else format(clearance, ".1f")
+    lines.append("")
+    lines.append(f"Fleet: landed all **{f['landed_all']}**, touchdown spread "
+                 f"**{f['touchdown_spread_s']:.2f} s**, min separation "
+                 f"{f['min_separation_m']:.1f} m, consensus error (RMS) "
+                 f"{f['consensus_error_rms_m']:.2f} m, min obstacle clearance "
+                 f"{clearance_txt} m, "
+                 f"separation events {len(f['separation_events'])}.")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=Path, default=Path("runs/readme"))
+    args = ap.parse_args()
+    if args.runs.exists():
+        shutil.rmtree(args.runs)
+    rows = []
+    for name in ("scenario1", "scenario2"):
+        for ctl in ("fuzzy", "pid"):
+            res = run_scenario(name, out=args.runs / f"{name}-{ctl}", controller=ctl)
+            rows.append(summarize(res.run_dir))
+            if ctl == "fuzzy":
+                for png in sorted((res.run_dir / "figures").glob("*.png")):
+                    shutil.copy(png, HERE / "figures" / f"{name}_{png.name}")
+                print(f"### {name} (fuzzy allocator)\n\n{agent_table(res.metrics)}\n")
+    print("### fuzzy vs PID baseline (`coland compare`)\n")
+    print(format_table(rows, markdown=True))
+
+
+if __name__ == "__main__":
+    main()
