@@ -26,9 +26,7 @@ table) raises :class:`FisFormatError`, naming the line and the field.
 from __future__ import annotations
 
 import math
-import os
 import re
-import secrets
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +36,7 @@ import numpy as np
 
 from .. import __version__
 from ..controllers.fuzzy import spec
+from .files import read_user_file, write_text_atomic
 from .rundir import write_json
 
 FORMATS = ("fis", "json")
@@ -187,16 +186,8 @@ def from_fis_text(text: str, source: str = "<text>") -> tuple[spec.FisDef, np.nd
 
 def read_fis(path: str | Path) -> tuple[spec.FisDef, np.ndarray]:
     """:func:`from_fis_text` of a file; a missing or unreadable file is a FisFormatError."""
-    p = Path(path)
-    if not p.exists():
-        raise FisFormatError(f"{p}: no such .fis file")
-    if p.is_dir():
-        raise FisFormatError(f"{p}: is a folder, expected a .fis file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise FisFormatError(f"{p}: cannot be read: {exc}") from None
-    return from_fis_text(text, source=str(p))
+    text = read_user_file(Path(path), ".fis file", "a .fis file", FisFormatError)
+    return from_fis_text(text, source=str(path))
 
 
 def import_fis(paths: Sequence[str | Path], base: np.ndarray | None = None) -> np.ndarray:
@@ -271,18 +262,8 @@ def _num(v: float) -> str:
 
 
 def _write_text(path: Path, text: str) -> None:
-    """Write ``text`` atomically (temporary file in the same folder + ``os.replace``)."""
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Write ``text`` atomically (:func:`.files.write_text_atomic`)."""
+    write_text_atomic(path, text)
 
 
 # ----------------------------------------------------------------------------------- parser --

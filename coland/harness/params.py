@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers.fuzzy import spec
+from .files import read_user_file
 from .rundir import write_json
 
 FORMAT = "coland-fuzzy-params"
@@ -101,14 +102,7 @@ def load_params(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
             name and names the field.
     """
     p = Path(path)
-    if not p.exists():
-        raise ParamsError(f"{p}: no such parameter file")
-    if p.is_dir():
-        raise ParamsError(f"{p}: is a folder, expected a JSON parameter file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParamsError(f"{p}: cannot be read: {exc}") from None
+    text = read_user_file(p, "parameter file", "a JSON parameter file", ParamsError)
     try:
         doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
     except _FieldError as exc:

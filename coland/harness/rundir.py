@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
 import shutil
 from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
+
+from .files import write_text_atomic
 
 PARTIAL_SUFFIX = ".partial"
 
@@ -151,14 +152,4 @@ def write_json(obj: object, path: Path) -> None:
     """
     path = Path(path)
     text = json.dumps(obj, indent=2, allow_nan=False) + "\n"  # fails before any file exists
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)  # umask applies
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, text)
