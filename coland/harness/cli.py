@@ -142,15 +142,6 @@ def _fis_params(path: Path | None) -> tuple[Any, str]:
     return x, str(path)
 
 
-def _fis_out_dir(out: Path) -> None:
-    if out.exists() and not out.is_dir():
-        raise _Fail(f"--out {out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise _Fail(f"--out {out}: cannot create the folder: {exc}") from None
-
-
 _PARAMS_HELP = "Parameter file (JSON, format coland-fuzzy-params); default: the built-in defaults."
 
 
@@ -177,7 +168,7 @@ def fis_export_cmd(params_path: Path | None, fmt: str, out: Path) -> None:
     from .fis_io import export_fis
 
     x, _ = _fis_params(params_path)
-    _fis_out_dir(out)
+    _out_folder(out, "--out ")
     try:
         paths = export_fis(x, out, fmt)
     except OSError as exc:
@@ -247,7 +238,7 @@ def fis_plot_cmd(params_path: Path | None, out: Path) -> None:
     from .plots import membership_figure, save_figure, surface_figure
 
     x, _ = _fis_params(params_path)
-    _fis_out_dir(out)
+    _out_folder(out, "--out ")
     blocks = spec.split(x[None, :])
     for fis in spec.SYSTEMS:
         block = blocks[fis.name]
@@ -311,13 +302,14 @@ def _load_run(csv: Path, manifest: Path) -> tuple[Any, Any]:
     return df, sc
 
 
-def _out_folder(folder: Path) -> None:
+def _out_folder(folder: Path, label: str = "") -> None:
+    """Create output folder ``folder`` (``label``, e.g. "--out ", prefixes the messages)."""
     if folder.exists() and not folder.is_dir():
-        raise _Fail(f"{folder}: exists and is not a folder")
+        raise _Fail(f"{label}{folder}: exists and is not a folder")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise _Fail(f"{folder}: cannot create the folder: {exc}") from None
+        raise _Fail(f"{label}{folder}: cannot create the folder: {exc}") from None
 
 
 def _write_run_figures(df: Any, sc: Any, folder: Path) -> list[Path]:
