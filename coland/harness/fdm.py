@@ -208,11 +208,15 @@ def _unpack(raw: np.ndarray, out: np.ndarray, rows: np.ndarray, scale: np.ndarra
 
 
 @kernel
-def _pack(U: np.ndarray, rows: np.ndarray, scale: np.ndarray, out: np.ndarray) -> None:
+def _pack(U: np.ndarray, R: np.ndarray, rows: np.ndarray, scale: np.ndarray, trim_col: int,
+          out: np.ndarray) -> None:
+    """Commands (scaled to the FCS inputs) and, after them, the reference's elevator trim."""
     m = scale.shape[0]
-    for j in range(rows.shape[0]):
+    nr = rows.shape[0]
+    for j in range(nr):
         for k in range(m):
             out[j * m + k] = U[rows[j], k] * scale[k]
+        out[nr * m + j] = R[rows[j], trim_col]
 
 
 class BatchIO:
@@ -228,9 +232,9 @@ class BatchIO:
         sel = [aircraft[i] for i in rows]
         self._state = [n for a in sel for n in a._state_nodes]
         self._extra = [n for a in sel for n in a._extra_nodes]
-        self._write = [n for a in sel for n in a._write_nodes]
+        # command inputs of every agent, then every agent's elevator-trim property
+        self._write = ([n for a in sel for n in a._write_nodes] + [a._trim_node for a in sel])
         self._contact = [a._contact_node for a in sel]
-        self._trim = [a._trim_node for a in sel]
         self._offset = np.array([a.offset for a in sel]).reshape(len(sel), len(sig.STATE))
         self._no_offset = np.zeros((len(sel), len(EXTRA)))
         self._wscale = np.array([k for _, k in _WRITE])
@@ -247,16 +251,12 @@ class BatchIO:
         raw = np.fromiter(map(_GET, self._extra), float, len(self._extra))
         _unpack(raw, XE, self.rows, _SCALE_EXTRA, self._no_offset)
 
-    def write(self, U: np.ndarray) -> None:
-        """Write the command rows (layout ``controllers.signals.CMD``) of this batch."""
-        _pack(U, self.rows, self._wscale, self._wbuf)
+    def write(self, U: np.ndarray, R: np.ndarray) -> None:
+        """Write the command rows (layout ``controllers.signals.CMD``) of this batch, and the
+        reference's elevator trim (``signals.ELEV_TRIM``) to the FCS, where the control effort
+        J1 is integrated from it."""
+        _pack(U, R, self.rows, self._wscale, sig.ELEV_TRIM, self._wbuf)
         deque(map(_SET, self._write, self._wbuf.tolist()), maxlen=0)
-
-    def write_trim(self, R: np.ndarray) -> None:
-        """Write the reference's elevator trim (``signals.ELEV_TRIM``) to the FCS, where the
-        control effort J1 is integrated from it."""
-        vals = R[self.rows, sig.ELEV_TRIM].tolist()
-        deque(map(_SET, self._trim, vals), maxlen=0)
 
     def any_contact(self) -> bool:
         """True when any agent of the batch touches the ground."""

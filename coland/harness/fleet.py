@@ -301,8 +301,7 @@ def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
             for c in stack.controllers:
                 c.step(X, R, U, dt * cdiv)
             clip_kernel(U)
-            io.write(U)
-            io.write_trim(R)  # J1, J2 count from the equilibrium at the current height
+            io.write(U, R)  # and R's trim: J1, J2 count from the equilibrium at this height
         if rec is not None and tick % ldiv == 0 and tick < sc.n_ticks:  # last row: finish()
             if tick % cdiv:
                 io.read_state(X)  # between controller ticks: commands and reference are held
