@@ -1,0 +1,401 @@
+"""NSGA-II over the fuzzy parameters, checkpointed every generation and resumable exactly.
+
+>>> res = optimize(["scenario1"], Settings(pop_size=60, n_gen=1000, seed=0),
+...                out="runs/opt")                                   # doctest: +SKIP
+>>> res = resume("runs/opt", more_gens=100)                          # doctest: +SKIP
+
+Settings (Table 3; every one is a ``coland optimize`` option): population 60, 1000
+generations, SBX crossover η_c = 15 applied to a mating with probability 0.9 (the paper gives
+no crossover probability; 0.9 is the usual NSGA-II value and pymoo's default) and each variable
+exchanged with probability 0.5 (pymoo's SBX default), polynomial mutation η_m = 15 with
+probability 0.10 *per variable* (every offspring is eligible: ``PM(prob=1.0, prob_var=0.1)``),
+duplicates eliminated, uniform random initial population within the spec bounds. Table 3's
+"M_p 0.06" has no stated meaning and is not used.
+
+The run folder holds:
+
+* ``optimize.json`` — settings, seed, scenarios (resolved), versions, progress; atomic;
+* ``history.csv`` — one row per evaluation, appended after each generation: ``generation``
+  (1-based), ``eval`` (0-based running count), the 10 ``x_*`` columns, ``F_J1``, ``F_J2``,
+  ``G_*`` (Table 2, :mod:`.constraints`), ``raw_*`` (the rows' raw values in their units),
+  ``feasible``, ``reason``, ``wall_s``. Floats are written in shortest round-trip form;
+* ``checkpoint.pkl`` — the pickled pymoo algorithm after the last complete generation (its
+  problem without the worker pool), replaced atomically;
+* ``pareto.csv`` — at the end of a call: the non-dominated *feasible* evaluations of the whole
+  history, history's columns, sorted by J1 (header only when nothing was feasible).
+
+Loop (pymoo 0.6.2, design.md): the algorithm is set up with the termination and seed (what
+``minimize()`` does; never via ``NSGA2(termination=...)``, which pymoo overwrites) and stepped
+with ``algorithm.next()`` one generation at a time, so the checkpoint is taken between
+generations, when its generation counter is consistent. The random generator lives in the
+algorithm (``algorithm.random_state``) and is pickled with it; on resume the loaded algorithm
+gets a new ``termination`` and its problem a new pool. History rows are appended before the
+checkpoint is replaced; a resume first drops rows of generations after the checkpoint (a run
+killed in between re-flies them identically). Hence 5 + 5 resumed generations equal 10
+straight, evaluation for evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import platform
+import secrets
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pymoo
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+from pymoo.operators.sampling.rnd import FloatRandomSampling
+from pymoo.termination.max_gen import MaximumGenerationTermination
+from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+from ... import __version__
+from ...controllers.fuzzy import spec
+from ..rundir import write_json
+from ..scenario import Scenario
+from . import constraints as cons
+from .problem import OBJECTIVES, Evaluation, LandingProblem
+
+CHECKPOINT = "checkpoint.pkl"
+HISTORY = "history.csv"
+PARETO = "pareto.csv"
+STATE = "optimize.json"
+FORMAT = "coland-optimize"
+VERSION = 1
+
+X_COLUMNS = tuple(f"x_{n}" for n in spec.NAMES)
+F_COLUMNS = tuple(f"F_{n}" for n in OBJECTIVES)
+G_COLUMNS = tuple(f"G_{n}" for n in cons.NAMES)
+RAW_COLUMNS = tuple(f"raw_{n}" for n in cons.NAMES)
+HISTORY_COLUMNS = ("generation", "eval", *X_COLUMNS, *F_COLUMNS, *G_COLUMNS, *RAW_COLUMNS,
+                   "feasible", "reason", "wall_s")
+
+
+class OptimizeError(ValueError):
+    """Invalid settings or an unusable run folder; the message names the field or file."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """NSGA-II settings (Table 3) and the seed. :meth:`check` validates them."""
+
+    pop_size: int = 60
+    n_gen: int = 1000
+    eta_c: float = 15.0
+    eta_m: float = 15.0
+    prob_mutation_var: float = 0.10
+    prob_crossover: float = 0.9
+    seed: int = 0
+
+    def check(self) -> Settings:
+        """Return self, or raise OptimizeError naming the first invalid field."""
+        for name, lo in (("pop_size", 2), ("n_gen", 1), ("seed", 0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise OptimizeError(f"{name}: expected an integer >= {lo}, got {v!r}")
+        for name, lo, hi in (("eta_c", 1.0, 100.0), ("eta_m", 1.0, 100.0),
+                             ("prob_mutation_var", 0.0, 1.0), ("prob_crossover", 0.0, 1.0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (
+                    math.isfinite(v) and lo <= v <= hi):
+                raise OptimizeError(f"{name}: expected a number in [{lo}, {hi}], got {v!r}")
+        return self
+
+
+@dataclass(frozen=True)
+class OptimizeResult:
+    """What an optimisation call leaves: its folder, progress and the Pareto set."""
+
+    out: Path
+    generations: int
+    n_eval: int
+    pareto: pd.DataFrame
+    history: Path
+
+
+def make_algorithm(settings: Settings) -> NSGA2:
+    """NSGA-II with ``settings`` (no termination here: it is set on :meth:`setup`)."""
+    s = settings.check()
+    return NSGA2(pop_size=s.pop_size, sampling=FloatRandomSampling(),
+                 crossover=SBX(prob=s.prob_crossover, prob_var=0.5, eta=s.eta_c),
+                 mutation=PM(prob=1.0, prob_var=s.prob_mutation_var, eta=s.eta_m),
+                 eliminate_duplicates=True)
+
+
+def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path, *,
+             workers: int | None = None, progress: bool = True) -> OptimizeResult:
+    """Run NSGA-II for ``settings.n_gen`` generations into the new folder ``out``.
+
+    Args:
+        scenarios: Scenarios every evaluation flies (resolved objects).
+        settings: NSGA-II settings and seed.
+        out: Run folder; must not exist or be an empty folder.
+        workers: Evaluation processes; all local cores when None.
+        progress: Show a progress bar on stderr.
+
+    Raises:
+        OptimizeError: Invalid settings, workers or folder.
+    """
+    settings.check()
+    n_workers = _workers(workers)
+    folder = Path(out)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise OptimizeError(f"{folder}: exists and is not an empty folder (use resume to "
+                            "continue a run)")
+    folder.mkdir(parents=True, exist_ok=True)
+    problem = LandingProblem(scenarios, workers=n_workers)
+    algorithm = make_algorithm(settings)
+    algorithm.setup(problem, termination=MaximumGenerationTermination(settings.n_gen),
+                    seed=settings.seed)
+    state = {"format": FORMAT, "version": VERSION, "settings": asdict(settings),
+             "seed": settings.seed, "scenarios": [sc.to_dict() for sc in scenarios],
+             "versions": _versions(),
+             "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+             "target_generations": settings.n_gen, "generations_done": 0, "n_eval": 0,
+             "finished": False}
+    write_json(state, folder / STATE)
+    return _drive(algorithm, problem, folder, state, settings.n_gen, progress)
+
+
+def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None = None,
+           progress: bool = True) -> OptimizeResult:
+    """Continue the run in ``out`` from its checkpoint.
+
+    Args:
+        out: Run folder written by :func:`optimize`.
+        more_gens: Generations to add to the completed ones; None continues to the planned
+            total (what is left of an interrupted run; nothing for a finished one).
+        workers: Evaluation processes; all local cores when None.
+        progress: Show a progress bar on stderr.
+
+    Raises:
+        OptimizeError: No usable checkpoint or state file, or invalid ``more_gens``/workers.
+    """
+    folder = Path(out)
+    n_workers = _workers(workers)
+    if more_gens is not None and (isinstance(more_gens, bool) or not isinstance(more_gens, int)
+                                  or more_gens < 1):
+        raise OptimizeError(f"gens: expected an integer >= 1, got {more_gens!r}")
+    state, algorithm, done = _load(folder)
+    target = state["target_generations"] if more_gens is None else done + more_gens
+    target = max(target, done)
+    state["target_generations"] = target
+    problem: LandingProblem = algorithm.problem
+    problem.set_workers(n_workers)
+    _truncate_history(folder / HISTORY, done)
+    algorithm.termination = MaximumGenerationTermination(target)
+    return _drive(algorithm, problem, folder, state, target, progress)
+
+
+def _workers(workers: int | None) -> int:
+    n = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise OptimizeError(f"workers: expected an integer >= 1, got {workers!r}")
+    return n
+
+
+def _versions() -> dict[str, str]:
+    import jsbsim
+
+    return {"coland": __version__, "pymoo": pymoo.__version__, "jsbsim": jsbsim.__version__,
+            "numpy": np.__version__, "pandas": pd.__version__,
+            "python": platform.python_version()}
+
+
+def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[str, Any],
+           target: int, progress: bool) -> OptimizeResult:
+    """Step ``algorithm`` to ``target`` generations, recording each one; then the Pareto set."""
+    from tqdm import tqdm
+
+    done = state["generations_done"]
+    stats = _Stats.from_history(folder / HISTORY)
+    bar = tqdm(total=target, initial=done, unit="gen", disable=not progress, file=sys.stderr,
+               dynamic_ncols=True, desc="optimize")
+    t0 = time.perf_counter()
+    n_new = 0
+    try:
+        with problem:
+            while done < target:
+                algorithm.next()
+                done = algorithm.n_iter - 1  # pymoo counts the generation to come
+                evals = problem.take_evaluations()
+                rows = history_frame(done, state["n_eval"], evals)
+                _append_csv(rows, folder / HISTORY)
+                state["n_eval"] += len(evals)
+                state["generations_done"] = done
+                _write_checkpoint(algorithm, folder / CHECKPOINT)
+                write_json(state, folder / STATE)
+                stats.add(rows)
+                n_new += len(evals)
+                bar.set_postfix_str(stats.postfix(n_new / max(time.perf_counter() - t0, 1e-9)))
+                bar.update(1)
+    finally:
+        bar.close()
+    history = read_history(folder / HISTORY)
+    front = pareto_front(history)
+    _write_csv_atomic(front, folder / PARETO)
+    state["finished"] = done >= target
+    state["pareto_size"] = len(front)
+    write_json(state, folder / STATE)
+    return OptimizeResult(out=folder, generations=done, n_eval=state["n_eval"], pareto=front,
+                          history=folder / HISTORY)
+
+
+class _Stats:
+    """Running counts for the progress bar: evaluations, feasible share, best J1/J2."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.n_feasible = 0
+        self.best = [math.inf, math.inf]
+
+    @classmethod
+    def from_history(cls, path: Path) -> _Stats:
+        s = cls()
+        if path.exists():
+            s.add(read_history(path))
+        return s
+
+    def add(self, rows: pd.DataFrame) -> None:
+        self.n += len(rows)
+        feas = rows[rows["feasible"].astype(bool)]
+        self.n_feasible += len(feas)
+        for k, c in enumerate(F_COLUMNS):
+            if len(feas):
+                self.best[k] = min(self.best[k], float(feas[c].min()))
+
+    def postfix(self, rate: float) -> str:
+        share = self.n_feasible / self.n if self.n else 0.0
+        best = " ".join(f"{n} {'-' if math.isinf(b) else f'{b:.4g}'}"
+                        for n, b in zip(OBJECTIVES, self.best, strict=True))
+        return f"{rate:.2f} eval/s, feasible {share:.0%}, best {best}"
+
+
+def history_frame(generation: int, first_eval: int, evals: Sequence[Evaluation]
+                  ) -> pd.DataFrame:
+    """History rows (:data:`HISTORY_COLUMNS`) of one generation's evaluations."""
+    recs = []
+    for k, e in enumerate(evals):
+        rec: dict[str, Any] = {"generation": generation, "eval": first_eval + k}
+        rec.update(zip(X_COLUMNS, map(float, e.x), strict=True))
+        rec.update(zip(F_COLUMNS, map(float, e.F), strict=True))
+        rec.update(zip(G_COLUMNS, map(float, e.G), strict=True))
+        rec.update(zip(RAW_COLUMNS, (float(e.raw[n]) for n in cons.NAMES), strict=True))
+        rec.update(feasible=bool(e.feasible), reason=e.reason, wall_s=float(e.wall_s))
+        recs.append(rec)
+    return pd.DataFrame(recs, columns=list(HISTORY_COLUMNS))
+
+
+def read_history(path: Path) -> pd.DataFrame:
+    """Read a history (or pareto) CSV; floats are restored bit for bit."""
+    df = pd.read_csv(path, keep_default_na=False, na_values=["NaN"])
+    df["reason"] = df["reason"].astype(str)
+    df["feasible"] = df["feasible"].astype(bool)
+    return df
+
+
+def pareto_front(history: pd.DataFrame) -> pd.DataFrame:
+    """The non-dominated feasible rows of ``history`` (first evaluation of equal x), by J1."""
+    feas = history[history["feasible"].astype(bool)]
+    feas = feas.drop_duplicates(subset=list(X_COLUMNS), keep="first")
+    if feas.empty:
+        return feas.reset_index(drop=True)
+    F = feas[list(F_COLUMNS)].to_numpy(float)
+    idx = NonDominatedSorting().do(F, only_non_dominated_front=True)
+    front = feas.iloc[np.sort(idx)]
+    return front.sort_values([*F_COLUMNS, "eval"], kind="stable").reset_index(drop=True)
+
+
+def _append_csv(rows: pd.DataFrame, path: Path) -> None:
+    new = not path.exists()
+    with open(path, "a", encoding="utf-8", newline="") as fh:
+        rows.to_csv(fh, header=new, index=False, lineterminator="\n", na_rep="NaN")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _tmp(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+
+
+def _replace_atomic(path: Path, write: Any) -> None:
+    tmp = _tmp(path)
+    try:
+        with open(tmp, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _write_csv_atomic(df: pd.DataFrame, path: Path) -> None:
+    text = df.to_csv(index=False, lineterminator="\n", na_rep="NaN")
+    _replace_atomic(path, lambda fh: fh.write(text.encode("utf-8")))
+
+
+def _write_checkpoint(algorithm: NSGA2, path: Path) -> None:
+    blob = pickle.dumps({"format": FORMAT, "version": VERSION,
+                         "generations_done": algorithm.n_iter - 1, "algorithm": algorithm},
+                        protocol=pickle.HIGHEST_PROTOCOL)
+    _replace_atomic(path, lambda fh: fh.write(blob))
+
+
+def _load(folder: Path) -> tuple[dict[str, Any], NSGA2, int]:
+    import json
+
+    if not folder.is_dir():
+        raise OptimizeError(f"{folder}: no such optimisation folder")
+    ck, st = folder / CHECKPOINT, folder / STATE
+    for p in (ck, st):
+        if not p.is_file():
+            raise OptimizeError(f"{folder}: no {p.name} (not a coland optimisation folder, or "
+                                "it stopped before its first generation)")
+    try:
+        state = json.loads(st.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise OptimizeError(f"{st}: cannot be read as JSON: {exc}") from None
+    try:
+        with open(ck, "rb") as fh:
+            blob = pickle.load(fh)  # noqa: S301 - our own checkpoint
+    except Exception as exc:  # noqa: BLE001 - any unreadable pickle
+        raise OptimizeError(f"{ck}: cannot be loaded: {type(exc).__name__}: {exc}") from None
+    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
+        raise OptimizeError(f"{ck}: not a coland optimisation checkpoint")
+    if blob.get("version") != VERSION:
+        raise OptimizeError(f"{ck}: version: expected {VERSION}, got {blob.get('version')!r}")
+    done = int(blob["generations_done"])
+    state["generations_done"] = done
+    # evaluations up to the checkpoint: the history rows that will be kept
+    hist = folder / HISTORY
+    state["n_eval"] = int((read_history(hist)["generation"] <= done).sum()) \
+        if hist.exists() else 0
+    return state, blob["algorithm"], done
+
+
+def _truncate_history(path: Path, done: int) -> None:
+    """Drop rows of generations after the checkpoint (written before a kill)."""
+    if not path.exists():
+        return
+    df = read_history(path)
+    keep = df[df["generation"] <= done]
+    if len(keep) != len(df):
+        _write_csv_atomic(keep, path)
+
+
+__all__ = ["CHECKPOINT", "HISTORY", "HISTORY_COLUMNS", "PARETO", "STATE", "OptimizeError",
+           "OptimizeResult", "Settings", "make_algorithm", "optimize", "pareto_front",
+           "read_history", "resume"]

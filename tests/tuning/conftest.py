@@ -1,0 +1,34 @@
+"""Fixtures for the tuning tests: short scenarios that fly in well under a second."""
+
+import dataclasses
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from coland.harness.scenario import Scenario, load_scenario
+
+LOW_HEIGHTS_M = (40.0, 30.0, 35.0)  # scenario1's geometry from low heights: lands in ~25 s
+
+
+def low_scenario() -> Scenario:
+    """scenario1 with the agents 40 / 30 / 35 m high and a 30 s limit: every agent lands."""
+    sc = load_scenario("scenario1")
+    agents = tuple(dataclasses.replace(a, altitude_m=h)
+                   for a, h in zip(sc.agents, LOW_HEIGHTS_M, strict=True))
+    return sc.replace(name="scenario1_low", agents=agents, duration_s=30.0)
+
+
+@pytest.fixture
+def low() -> Scenario:
+    return low_scenario()
+
+
+@pytest.fixture
+def short_file(tmp_path: Path) -> Path:
+    """scenario1 cut to 20 s as a TOML file (nobody lands: time_limit)."""
+    text = resources.files("coland.scenarios").joinpath("scenario1.toml").read_text()
+    assert text.count("duration_s = 320.0") == 1, "test setup: scenario1's duration line"
+    path = tmp_path / "short.toml"
+    path.write_text(text.replace("duration_s = 320.0", "duration_s = 20.0"))
+    return path
