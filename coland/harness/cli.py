@@ -456,6 +456,100 @@ def _write_compare_plot(tables: list[tuple[str, Any]], path: Path) -> None:
 # --- end of coland plot / replay / compare --plot ---------------------------------------------
 
 
+# --- coland optimize: NSGA-II tuning of the fuzzy sets (coland/harness/tuning) ----------------
+
+_TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "pc": 0.9,
+           "seed": 0}
+
+
+@main.command("optimize")
+@click.option("--scenario", "scenarios", multiple=True, metavar="S",
+              help="Scenario to fly in every evaluation (repeatable; a .toml file or a shipped "
+                   "name). Default: scenario1.")
+@click.option("--pop", type=int, default=None, help="Population size (Table 3: 60).")
+@click.option("--gens", type=int, default=None,
+              help="Generations (Table 3: 1000); with --resume: generations to add "
+                   "(default: what is left of the planned total).")
+@click.option("--seed", type=int, default=None, help="Random seed (default 0).")
+@click.option("--eta-c", "eta_c", type=float, default=None, callback=_finite,
+              help="SBX distribution index η_c (Table 3: 15).")
+@click.option("--eta-m", "eta_m", type=float, default=None, callback=_finite,
+              help="Polynomial mutation distribution index η_m (Table 3: 15).")
+@click.option("--pm", type=float, default=None, callback=_finite,
+              help="Mutation probability per variable (Table 3: 0.10).")
+@click.option("--pc", type=float, default=None, callback=_finite,
+              help="Crossover probability per mating (default 0.9; the paper gives none).")
+@click.option("--workers", type=int, default=None,
+              help="Evaluation processes (default: all local cores; results do not depend on "
+                   "it).")
+@click.option("--out", type=click.Path(path_type=Path), default=None,
+              help="Folder to create (default: runs/<UTC stamp>-optimize).")
+@click.option("--resume", "resume_dir", type=click.Path(path_type=Path), default=None,
+              help="Continue the optimisation in this folder from its checkpoint.")
+@click.option("--no-progress", is_flag=True, help="Do not show the progress bar.")
+def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
+                 seed: int | None, eta_c: float | None, eta_m: float | None, pm: float | None,
+                 pc: float | None, workers: int | None, out: Path | None,
+                 resume_dir: Path | None, no_progress: bool) -> None:
+    """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
+
+    Writes optimize.json, history.csv (one row per evaluation, appended every generation),
+    checkpoint.pkl (every generation) and, at the end, pareto.csv into the folder. Resume with
+    --resume DIR [--gens N]: the result equals an uninterrupted run.
+    """
+    from .rundir import default_run_dir
+    from .scenario import load_scenario
+    from .tuning.optimize import OptimizeError, Settings, optimize, resume
+
+    if workers is not None and workers < 1:
+        raise _Fail(f"--workers: expected an integer >= 1, got {workers}")
+    if gens is not None and gens < 1:
+        raise _Fail(f"--gens: expected an integer >= 1, got {gens}")
+    try:
+        if resume_dir is not None:
+            fixed = {"--scenario": scenarios or None, "--pop": pop, "--seed": seed,
+                     "--eta-c": eta_c, "--eta-m": eta_m, "--pm": pm, "--pc": pc, "--out": out}
+            given = [k for k, v in fixed.items() if v is not None]
+            if given:
+                raise _Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
+                            f"are in {resume_dir / 'optimize.json'})")
+            res = resume(resume_dir, more_gens=gens, workers=workers,
+                         progress=not no_progress)
+        else:
+            v = {k: _TABLE3[k] if val is None else val for k, val in
+                 (("pop", pop), ("gens", gens), ("seed", seed), ("eta_c", eta_c),
+                  ("eta_m", eta_m), ("pm", pm), ("pc", pc))}
+            settings = Settings(pop_size=v["pop"], n_gen=v["gens"], eta_c=v["eta_c"],
+                                eta_m=v["eta_m"], prob_mutation_var=v["pm"],
+                                prob_crossover=v["pc"], seed=v["seed"])
+            _check_settings(settings)
+            scs = [load_scenario(s) for s in (scenarios or ("scenario1",))]
+            folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
+            res = optimize(scs, settings, folder, workers=workers, progress=not no_progress)
+    except (ScenarioError, OptimizeError) as exc:
+        raise _Fail(str(exc)) from None
+    feasible = int(res.pareto["feasible"].sum()) if len(res.pareto) else 0
+    click.echo(f"optimize folder: {res.out}")
+    click.echo(f"generations {res.generations}, evaluations {res.n_eval}, pareto.csv "
+               f"{feasible} feasible non-dominated solution(s)"
+               + ("" if feasible else " (no feasible evaluation yet: see history.csv reasons)"))
+
+
+def _check_settings(settings: Any) -> None:
+    """Settings errors with the option names of the command line."""
+    from .tuning.optimize import OptimizeError
+
+    option = {"pop_size": "--pop", "n_gen": "--gens", "eta_c": "--eta-c", "eta_m": "--eta-m",
+              "prob_mutation_var": "--pm", "prob_crossover": "--pc", "seed": "--seed"}
+    try:
+        settings.check()
+    except OptimizeError as exc:
+        field, _, rest = str(exc).partition(": ")
+        raise _Fail(f"{option.get(field, field)}: {rest}") from None
+
+# --- end of coland optimize -------------------------------------------------------------------
+
+
 def _fmt(v: Any, spec: str) -> str:
     if v is None:
         return "-"
