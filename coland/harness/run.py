@@ -16,6 +16,7 @@ gives the same numbers). It is written as ``<name>.partial`` and renamed when co
 from __future__ import annotations
 
 import dataclasses
+import functools
 import platform
 import subprocess
 import time
@@ -161,7 +162,9 @@ def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
     return paths
 
 
+@functools.cache
 def _git_commit() -> str | None:
+    """The git commit of the coland source, once per process (None outside a checkout)."""
     here = Path(__file__).resolve().parent
     try:
         res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
