@@ -1,0 +1,514 @@
+"""Choosing the operating point on an optimisation's Pareto front (the paper's Figure 2 rule).
+
+The paper picks, on the front of (J1, J2), *the point of lowest cost whose agents do not
+oscillate near the ground* ("several other points ... show lower cost functions ... could lead
+to slight oscillations of the agents around zero altitudes as they approach the ground").
+:func:`choose` does exactly that, in a stated order:
+
+1. read the folder (:func:`load_run`): ``history.csv`` (required) and the non-dominated feasible
+   set recomputed from it with :func:`.optimize.pareto_front` (``pareto.csv`` is only written
+   at the end of an ``optimize`` call, so it is missing or stale in an interrupted run; when it
+   is present and disagrees, the recomputed set is used and a note says so);
+2. order the front (:func:`rank_front`) by ``method``:
+
+   * ``lowest-cost`` (default, the paper's rule): ascending J1 + J2 [deg²·s];
+   * ``pseudo-weights``: pymoo's :class:`~pymoo.mcdm.pseudo_weights.PseudoWeights` — ascending
+     L1 distance of a point's pseudo-weight vector to ``weights`` (pymoo's own pick comes first);
+   * ``high-tradeoff``: pymoo's :class:`~pymoo.mcdm.high_tradeoff.HighTradeoffPoints` first
+     (by cost), then the others by cost (fewer than 3 points: cost order, with a note);
+   * ``asf``: pymoo's :class:`~pymoo.decomposition.asf.ASF` of the objectives normalised to the
+     front's ideal/nadir, ascending;
+
+3. fly each candidate in that order on the optimisation's scenarios (``optimize.json``) with
+   ``run_scenario(sc, write=False, params=x)`` and take the first that lands everywhere and does
+   not oscillate (:func:`check_candidate`).
+
+**The oscillation test** (:class:`OscillationCriteria`, per agent and per scenario). The
+window is the agent's airborne rows (``status == "flying"``) that are below ``window_h_m``
+(30 m) *and* within the last ``window_s`` (20 s) before its final row (touchdown): the flare and
+the last seconds of the approach. Two signals are examined there:
+
+* the pitch rate q [deg/s];
+* the vertical-speed error ḣ − ḣ_ref [m/s] (the derivative of the altitude error h − h_ref:
+  an altitude that oscillates about its reference shows up here first and without the offset
+  that the flare's h error carries).
+
+A *reversal* is counted with a hysteresis band (a Schmitt trigger): the signal must leave
+±band on one side and then leave it on the other side, so ripple inside the band and a single
+excursion are not counted. The agent **oscillates** when either signal has more than
+``max_reversals`` (1) reversals: a single reversal is one corrective pitch (e.g. flare onset,
+then pitch-down), two are a full period (+, −, +), i.e. an oscillation. Bands: q 0.5 deg/s,
+ḣ − ḣ_ref 0.05 m/s (10 % of Table 2's 0.5 m/s ḣ bound). The simulation has no turbulence or
+sensor noise, so the bands only have to exclude the numerical ripple of the fuzzy surface and
+the 20 Hz telemetry; on a probe of the hand-tuned default and 15 random vectors (scenario1
+from low heights) the default and 11 of the random vectors had 0–1 reversals, the other
+four 2–10 on q (the visibly oscillating ones), which is what these values separate. They are
+engineering choices, not the paper's (it gives no number); change them through
+:class:`OscillationCriteria`.
+
+If every candidate oscillates, the one with the fewest reversals (then lowest cost) is chosen
+and the decision says so (``fallback = "all-oscillate"``). If the front is **empty** (no feasible
+evaluation), the *least-violating* evaluation — smallest Σ max(0, G) over Table 2's columns,
+then lowest cost — is chosen without a flight check, with ``fallback = "no-feasible"``; both
+the provenance of the written file and the command's output say so.
+
+:func:`write_choice` writes the chosen vector with :func:`coland.harness.params.save_params`;
+the file is what ``coland run --params`` reads.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ... import __version__
+from ..params import save_params
+from ..scenario import Scenario, ScenarioError, scenario_from_dict
+from .optimize import (
+    F_COLUMNS,
+    G_COLUMNS,
+    HISTORY,
+    HISTORY_COLUMNS,
+    PARETO,
+    STATE,
+    X_COLUMNS,
+    pareto_front,
+    read_history,
+)
+
+METHODS: tuple[str, ...] = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")
+"""Orderings of the front (see the module doc); ``lowest-cost`` is the paper's rule."""
+
+NO_FEASIBLE = "no-feasible"
+ALL_OSCILLATE = "all-oscillate"
+
+
+class DecisionError(ValueError):
+    """An unusable optimisation folder or option; the message names the file or field."""
+
+
+@dataclass(frozen=True)
+class OscillationCriteria:
+    """Thresholds of the near-ground oscillation test (module doc: values and reasons)."""
+
+    window_h_m: float = 30.0
+    window_s: float = 20.0
+    q_band_degps: float = 0.5
+    hdot_band_mps: float = 0.05
+    max_reversals: int = 1
+
+
+@dataclass(frozen=True)
+class AgentCheck:
+    """One agent's flight in one scenario, as the oscillation test saw it."""
+
+    scenario: str
+    agent: str
+    termination: str
+    n_rows: int
+    q_reversals: int
+    hdot_reversals: int
+
+
+@dataclass(frozen=True)
+class CandidateCheck:
+    """A front point flown again: every agent's check, the verdict and the re-flown cost."""
+
+    eval: int
+    agents: tuple[AgentCheck, ...]
+    landed: bool
+    oscillates: bool
+    J1: float
+    J2: float
+    error: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """Landed everywhere and no oscillation."""
+        return self.landed and not self.oscillates and not self.error
+
+    @property
+    def max_reversals(self) -> int:
+        """The largest reversal count over agents and both signals."""
+        return max((max(a.q_reversals, a.hdot_reversals) for a in self.agents), default=0)
+
+    def summary(self) -> str:
+        """One line: verdict and the worst agent."""
+        if self.error:
+            return f"eval {self.eval}: flight failed ({self.error})"
+        worst = max(self.agents, key=lambda a: max(a.q_reversals, a.hdot_reversals),
+                    default=None)
+        where = (f" (worst {worst.agent} in {worst.scenario}: q {worst.q_reversals}, "
+                 f"hdot-hdot_ref {worst.hdot_reversals})") if worst is not None else ""
+        verdict = ("does not land" if not self.landed else
+                   "oscillates" if self.oscillates else "no oscillation")
+        return f"eval {self.eval}: {verdict}, max reversals {self.max_reversals}{where}"
+
+
+@dataclass
+class OptimisationRun:
+    """What an optimisation folder holds, read by :func:`load_run`."""
+
+    folder: Path
+    history: pd.DataFrame
+    front: pd.DataFrame
+    state: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+    def scenarios(self) -> list[Scenario]:
+        """The scenarios every evaluation flew (from ``optimize.json``)."""
+        docs = self.state.get("scenarios")
+        if not isinstance(docs, list) or not docs:
+            raise DecisionError(f"{self.folder / STATE}: no scenarios recorded (needed to fly "
+                                "the candidates)")
+        try:
+            return [scenario_from_dict(d, source=f"{self.folder / STATE}: scenarios[{i}]")
+                    for i, d in enumerate(docs)]
+        except ScenarioError as exc:
+            raise DecisionError(str(exc)) from None
+
+    @property
+    def generations(self) -> int:
+        """Completed generations (the state file's, else the history's last)."""
+        g = self.state.get("generations_done")
+        if isinstance(g, int):
+            return g
+        return int(self.history["generation"].max()) if len(self.history) else 0
+
+
+@dataclass
+class Decision:
+    """The chosen evaluation and how it was chosen."""
+
+    row: pd.Series
+    method: str
+    weights: tuple[float, float]
+    checks: list[CandidateCheck]
+    criteria: OscillationCriteria
+    fallback: str | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def x(self) -> np.ndarray:
+        """The decision vector (spec order)."""
+        return self.row[list(X_COLUMNS)].to_numpy(dtype=float)
+
+    @property
+    def eval(self) -> int:
+        """The chosen evaluation's index in the history."""
+        return int(self.row["eval"])
+
+
+# --- reading the folder -----------------------------------------------------------------------
+
+def load_run(folder: str | Path) -> OptimisationRun:
+    """Read ``history.csv`` (required), ``optimize.json`` (optional) and the front.
+
+    Raises:
+        DecisionError: Missing folder, missing/unreadable/empty history, wrong columns.
+    """
+    d = Path(folder)
+    if not d.is_dir():
+        raise DecisionError(f"{d}: no such optimisation folder")
+    hist_path = d / HISTORY
+    if not hist_path.is_file():
+        raise DecisionError(f"{d}: no {HISTORY} (not a coland optimisation folder, or it "
+                            "stopped before its first generation)")
+    try:
+        history = read_history(hist_path)
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError,
+            KeyError, ValueError) as exc:
+        raise DecisionError(f"{hist_path}: cannot be read: {type(exc).__name__}: "
+                            f"{' '.join(str(exc).split())}") from None
+    missing = [c for c in ("generation", "eval", *X_COLUMNS, *F_COLUMNS, *G_COLUMNS)
+               if c not in history.columns]
+    if missing:
+        raise DecisionError(f"{hist_path}: missing column {missing[0]} (expected the columns "
+                            "of coland optimize's history)")
+    if history.empty:
+        raise DecisionError(f"{hist_path}: no evaluations")
+    state: dict[str, Any] = {}
+    notes: list[str] = []
+    st = d / STATE
+    if st.is_file():
+        try:
+            state = json.loads(st.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise DecisionError(f"{st}: cannot be read as JSON: {exc}") from None
+        if not isinstance(state, dict):
+            raise DecisionError(f"{st}: expected a JSON object")
+    else:
+        notes.append(f"no {STATE}: seed and scenarios unknown")
+    front = pareto_front(history)
+    pp = d / PARETO
+    if not pp.is_file():
+        notes.append(f"no {PARETO} (run not finished?): front recomputed from {HISTORY}")
+    else:
+        try:
+            recorded = read_history(pp)
+            same = sorted(recorded["eval"].astype(int)) == sorted(front["eval"].astype(int))
+        except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError,
+                KeyError, ValueError):
+            same = False
+        if not same:
+            notes.append(f"{PARETO} differs from the front of {HISTORY} (stale or edited): "
+                         "the recomputed front is used")
+    return OptimisationRun(folder=d, history=history, front=front, state=state, notes=notes)
+
+
+# --- the oscillation test ---------------------------------------------------------------------
+
+def reversals(values: np.ndarray, band: float) -> int:
+    """Sign reversals of ``values`` with hysteresis ±``band`` (NaN ignored).
+
+    The signal must be beyond +band (or −band) and later beyond the opposite side for one
+    reversal to count; values inside the band never change the remembered side.
+    """
+    v = np.asarray(values, dtype=float)
+    side = np.where(v > band, 1, np.where(v < -band, -1, 0))
+    side = side[side != 0]
+    return int(np.count_nonzero(side[1:] != side[:-1])) if side.size else 0
+
+
+def assess_flight(telemetry: pd.DataFrame, scenario: str,
+                  criteria: OscillationCriteria = OscillationCriteria()) -> list[AgentCheck]:
+    """The oscillation test of every agent of one flight's telemetry table."""
+    out = []
+    for agent, d in telemetry.groupby("agent", sort=False):
+        term = str(d["status"].iloc[-1])
+        fl = d[d["status"] == "flying"]
+        t_end = float(d["time_s"].iloc[-1])
+        w = fl[(fl["h_m"] < criteria.window_h_m) & (fl["time_s"] >= t_end - criteria.window_s)]
+        q = w["q_degps"].to_numpy(float)
+        e = (w["hdot_mps"] - w["hdot_ref_mps"]).to_numpy(float)
+        out.append(AgentCheck(scenario=scenario, agent=str(agent), termination=term,
+                              n_rows=len(w), q_reversals=reversals(q, criteria.q_band_degps),
+                              hdot_reversals=reversals(e, criteria.hdot_band_mps)))
+    return out
+
+
+def check_candidate(x: np.ndarray, scenarios: Sequence[Scenario], eval_index: int = -1,
+                    criteria: OscillationCriteria = OscillationCriteria()) -> CandidateCheck:
+    """Fly ``x`` on ``scenarios`` (nothing written) and apply the oscillation test."""
+    from ..metrics import LANDED
+    from ..run import run_scenario
+
+    agents: list[AgentCheck] = []
+    J = [0.0, 0.0]
+    try:
+        for sc in scenarios:
+            res = run_scenario(sc, write=False, params=np.asarray(x, float), figures=False)
+            agents += assess_flight(res.telemetry, sc.name, criteria)
+            for k, name in enumerate(("J1", "J2")):
+                v = res.metrics["fleet"][f"{name}_total"]
+                J[k] += math.nan if v is None else float(v)
+    except Exception as exc:  # noqa: BLE001 - a failing flight is a rejected candidate
+        return CandidateCheck(eval=eval_index, agents=tuple(agents), landed=False,
+                              oscillates=False, J1=math.nan, J2=math.nan,
+                              error=f"{type(exc).__name__}: {' '.join(str(exc).split())}")
+    landed = all(a.termination == LANDED for a in agents)
+    osc = any(max(a.q_reversals, a.hdot_reversals) > criteria.max_reversals for a in agents)
+    return CandidateCheck(eval=eval_index, agents=tuple(agents), landed=landed,
+                          oscillates=osc, J1=J[0], J2=J[1])
+
+
+# --- ordering the front -----------------------------------------------------------------------
+
+def cost(df: pd.DataFrame) -> np.ndarray:
+    """J1 + J2 of each row [deg²·s]."""
+    return df[list(F_COLUMNS)].to_numpy(float).sum(axis=1)
+
+
+def rank_front(front: pd.DataFrame, method: str = "lowest-cost",
+               weights: Sequence[float] = (0.5, 0.5)) -> tuple[np.ndarray, list[str]]:
+    """Positions of ``front``'s rows in the order they are tried, and notes.
+
+    Ties (and NaN scores of degenerate fronts) are broken by cost, then evaluation index.
+    """
+    if method not in METHODS:
+        raise DecisionError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    w = np.asarray(weights, dtype=float)
+    if w.shape != (2,) or not np.all(np.isfinite(w)) or np.any(w < 0) or w.sum() <= 0:
+        raise DecisionError(f"weights: expected two finite non-negative numbers, not both 0, "
+                            f"got {tuple(weights)!r}")
+    w = w / w.sum()
+    n = len(front)
+    notes: list[str] = []
+    c = cost(front)
+    ev = front["eval"].to_numpy(float) if n else np.zeros(0)
+    if n == 0:
+        return np.zeros(0, dtype=int), notes
+    F = front[list(F_COLUMNS)].to_numpy(float)
+    score = np.zeros(n)
+    if method == "lowest-cost":
+        score = c
+    elif n < 2 or np.any(F.max(axis=0) - F.min(axis=0) <= 0):
+        notes.append(f"{method}: front of {n} point(s) with no spread: ordered by cost")
+    elif method == "pseudo-weights":
+        from pymoo.mcdm.pseudo_weights import PseudoWeights
+
+        _, pw = PseudoWeights(w).do(F, return_pseudo_weights=True)
+        score = np.abs(pw - w).sum(axis=1)
+    elif method == "high-tradeoff":
+        from pymoo.mcdm.high_tradeoff import HighTradeoffPoints
+
+        picked = HighTradeoffPoints().do(F) if n >= 3 else None
+        if picked is None or len(picked) == 0:
+            notes.append("high-tradeoff: pymoo found no high trade-off point: ordered by cost")
+        else:
+            score = np.ones(n)
+            score[np.asarray(picked, dtype=int)] = 0.0
+    else:  # asf
+        from pymoo.decomposition.asf import ASF
+
+        ideal, nadir = F.min(axis=0), F.max(axis=0)
+        Fn = (F - ideal) / (nadir - ideal)
+        score = ASF().do(Fn, w, utopian_point=np.zeros(2) - 1e-6)
+    score = np.where(np.isfinite(score), score, np.inf)
+    order = np.lexsort((ev, c, score))
+    return order, notes
+
+
+# --- choosing -------------------------------------------------------------------------------
+
+CheckFn = Callable[[np.ndarray, Sequence[Scenario], int, OscillationCriteria], CandidateCheck]
+
+
+def least_violating(history: pd.DataFrame) -> pd.Series:
+    """The evaluation of smallest Σ max(0, G), then lowest cost, then first."""
+    G = history[list(G_COLUMNS)].to_numpy(float)
+    cv = np.where(np.isnan(G), np.inf, np.maximum(G, 0.0)).sum(axis=1)
+    order = np.lexsort((history["eval"].to_numpy(float), cost(history), cv))
+    return history.iloc[int(order[0])]
+
+
+def constraint_violation(row: pd.Series) -> float:
+    """Σ max(0, G) of one history row."""
+    g = row[list(G_COLUMNS)].to_numpy(float)
+    return float(np.sum(np.maximum(g, 0.0)))
+
+
+def choose(run: OptimisationRun, method: str = "lowest-cost",
+           weights: Sequence[float] = (0.5, 0.5),
+           criteria: OscillationCriteria = OscillationCriteria(),
+           scenarios: Sequence[Scenario] | None = None, check: CheckFn | None = None,
+           max_candidates: int | None = None) -> Decision:
+    """The operating point of ``run`` (module doc: order, oscillation test, fallbacks).
+
+    Args:
+        run: The folder's contents (:func:`load_run`).
+        method: One of :data:`METHODS`.
+        weights: (J1, J2) weights of ``pseudo-weights`` and ``asf``.
+        criteria: The oscillation test's thresholds.
+        scenarios: Scenarios to fly; default the optimisation's (``optimize.json``).
+        check: Flight check (default :func:`check_candidate`; tests replace it).
+        max_candidates: Try at most this many front points (None: all).
+
+    Raises:
+        DecisionError: Bad method/weights, or no scenarios to fly.
+    """
+    check_fn = check_candidate if check is None else check
+    wt = (float(weights[0]), float(weights[1])) if len(weights) == 2 else tuple(weights)
+    order, notes = rank_front(run.front, method, weights)
+    if len(run.front) == 0:
+        row = least_violating(run.history)
+        notes.append(f"no feasible evaluation in {len(run.history)}: fell back to the "
+                     f"least-violating one (eval {int(row['eval'])}, Σ max(0, G) = "
+                     f"{constraint_violation(row):.4g}; reason: {row.get('reason', '')}); "
+                     "it was not flight-checked")
+        return Decision(row=row, method=method, weights=wt, checks=[], criteria=criteria,
+                        fallback=NO_FEASIBLE, notes=notes)
+    scs = list(scenarios) if scenarios is not None else run.scenarios()
+    if max_candidates is not None:
+        order = order[:max_candidates]
+    checks: list[CandidateCheck] = []
+    for pos in order:
+        row = run.front.iloc[int(pos)]
+        x = row[list(X_COLUMNS)].to_numpy(dtype=float)
+        ck = check_fn(x, scs, int(row["eval"]), criteria)
+        checks.append(ck)
+        if ck.landed and not ck.error:
+            recorded = row[list(F_COLUMNS)].to_numpy(float)
+            flown = np.array([ck.J1, ck.J2])
+            if not np.allclose(recorded, flown, rtol=1e-9, atol=1e-12):
+                notes.append(f"eval {ck.eval}: re-flown J1, J2 = {flown[0]:.6g}, "
+                             f"{flown[1]:.6g} differ from the history's {recorded[0]:.6g}, "
+                             f"{recorded[1]:.6g}")
+        if ck.ok:
+            return Decision(row=row, method=method, weights=wt, checks=checks,
+                            criteria=criteria, notes=notes)
+    # every candidate oscillates (or fails): the least oscillating one that landed
+    flown = [(k, ck) for k, ck in enumerate(checks) if ck.landed and not ck.error] or \
+        list(enumerate(checks))
+    k, best = min(flown, key=lambda kc: (kc[1].max_reversals, kc[0]))
+    row = run.front.iloc[int(order[k])]
+    notes.append(f"all {len(checks)} candidate(s) oscillate or fail near the ground: chose "
+                 f"the one with the fewest reversals (eval {best.eval}, {best.max_reversals})")
+    return Decision(row=row, method=method, weights=wt, checks=checks, criteria=criteria,
+                    fallback=ALL_OSCILLATE, notes=notes)
+
+
+# --- output ---------------------------------------------------------------------------------
+
+def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[str, Any]:
+    """The provenance block of the chosen parameter file."""
+    row = decision.row
+    return {
+        "command": command,
+        "optimisation_folder": str(run.folder.resolve()),
+        "generations": run.generations,
+        "n_evaluations": len(run.history),
+        "seed": run.state.get("seed"),
+        "scenarios": [s.get("name") for s in run.state.get("scenarios", [])
+                      if isinstance(s, dict)],
+        "method": decision.method,
+        "weights": list(decision.weights),
+        "rule": ("lowest J1+J2 (in the method's order) whose flights land without oscillation "
+                 "near the ground"),
+        "oscillation_criteria": asdict(decision.criteria),
+        "eval": decision.eval,
+        "generation": int(row["generation"]),
+        "J1_deg2s": float(row["F_J1"]),
+        "J2_deg2s": float(row["F_J2"]),
+        "feasible": bool(row["feasible"]),
+        "fallback": decision.fallback,
+        "notes": list(run.notes) + list(decision.notes),
+        "candidates_checked": [c.summary() for c in decision.checks],
+        "front_size": len(run.front),
+        "coland_version": __version__,
+        "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+
+
+def write_choice(path: str | Path, run: OptimisationRun, decision: Decision,
+                 command: str) -> dict[str, Any]:
+    """Write the chosen vector as a parameter file; return its provenance."""
+    prov = provenance(run, decision, command)
+    save_params(path, decision.x, prov)
+    return prov
+
+
+def front_table(front: pd.DataFrame, chosen_eval: int | None = None) -> str:
+    """The front as a text table, by J1 (``*`` marks the chosen evaluation)."""
+    head = f"  {'eval':>6} {'gen':>5} {'J1 [deg2 s]':>13} {'J2 [deg2 s]':>13} {'J1+J2':>13}"
+    lines = [head]
+    for _, r in front.iterrows():
+        mark = "*" if chosen_eval is not None and int(r["eval"]) == chosen_eval else " "
+        lines.append(f"{mark} {int(r['eval']):>6} {int(r['generation']):>5} "
+                     f"{r['F_J1']:>13.6g} {r['F_J2']:>13.6g} {r['F_J1'] + r['F_J2']:>13.6g}")
+    return "\n".join(lines)
+
+
+__all__ = ["ALL_OSCILLATE", "HISTORY_COLUMNS", "METHODS", "NO_FEASIBLE", "AgentCheck",
+           "CandidateCheck", "Decision", "DecisionError", "OptimisationRun",
+           "OscillationCriteria", "assess_flight", "check_candidate", "choose", "cost",
+           "front_table", "least_violating", "load_run", "provenance", "rank_front",
+           "reversals", "write_choice"]
