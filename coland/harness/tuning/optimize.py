@@ -20,7 +20,7 @@ The run folder holds:
   ``G_*`` (Table 2, :mod:`.constraints`), ``raw_*`` (the rows' raw values in their units),
   ``feasible``, ``reason``, ``wall_s``. Floats are written in shortest round-trip form;
 * ``checkpoint.pkl`` — the pickled pymoo algorithm after the last complete generation (its
-  problem without the worker pool), replaced atomically;
+  problem without the worker pool or Dask client/cluster), replaced atomically;
 * ``pareto.csv`` — at the end of a call: the non-dominated *feasible* evaluations of the whole
   history, history's columns, sorted by J1 (header only when nothing was feasible).
 
@@ -33,6 +33,12 @@ gets a new ``termination`` and its problem a new pool. History rows are appended
 checkpoint is replaced; a resume first drops rows of generations after the checkpoint (a run
 killed in between re-flies them identically). Hence 5 + 5 resumed generations equal 10
 straight, evaluation for evaluation.
+
+Backends (:class:`.problem.LandingProblem`): in-process (``workers=1``), a spawn process pool
+(``workers=N``), or Dask (``dask="local"``: a LocalCluster of ``workers`` processes on
+127.0.0.1, closed at the end of the call or on an interrupt; ``dask="tcp://host:port"``: an
+existing scheduler's workers, ``workers`` unused). Results are identical on every backend; a
+worker that dies is retried once, then its evaluation is infeasible "worker died (twice)".
 """
 
 from __future__ import annotations
@@ -134,18 +140,23 @@ def make_algorithm(settings: Settings) -> NSGA2:
 
 
 def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path, *,
-             workers: int | None = None, progress: bool = True) -> OptimizeResult:
+             workers: int | None = None, dask: str | None = None,
+             progress: bool = True) -> OptimizeResult:
     """Run NSGA-II for ``settings.n_gen`` generations into the new folder ``out``.
 
     Args:
         scenarios: Scenarios every evaluation flies (resolved objects).
         settings: NSGA-II settings and seed.
         out: Run folder; must not exist or be an empty folder.
-        workers: Evaluation processes; all local cores when None.
+        workers: Evaluation processes; all local cores when None. With ``dask="local"`` the
+            number of LocalCluster workers; ignored with a scheduler address.
+        dask: None (local processes), ``"local"`` (a LocalCluster on 127.0.0.1) or the
+            address of an existing Dask scheduler (``tcp://host:8786``). Results are the same.
         progress: Show a progress bar on stderr.
 
     Raises:
-        OptimizeError: Invalid settings, workers or folder.
+        OptimizeError: Invalid settings, workers or folder; a Dask scheduler that cannot be
+            reached (checked before the folder is made).
     """
     settings.check()
     n_workers = _workers(workers)
@@ -153,8 +164,16 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise OptimizeError(f"{folder}: exists and is not an empty folder (use resume to "
                             "continue a run)")
-    folder.mkdir(parents=True, exist_ok=True)
-    problem = LandingProblem(scenarios, workers=n_workers)
+    try:
+        problem = LandingProblem(scenarios, workers=n_workers, dask=dask)
+    except ValueError as exc:
+        raise OptimizeError(str(exc)) from None
+    _start(problem)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except BaseException:
+        problem.close()
+        raise
     algorithm = make_algorithm(settings)
     algorithm.setup(problem, termination=MaximumGenerationTermination(settings.n_gen),
                     seed=settings.seed)
@@ -169,18 +188,21 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
 
 
 def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None = None,
-           progress: bool = True) -> OptimizeResult:
+           dask: str | None = None, progress: bool = True) -> OptimizeResult:
     """Continue the run in ``out`` from its checkpoint.
 
     Args:
         out: Run folder written by :func:`optimize`.
         more_gens: Generations to add to the completed ones; None continues to the planned
             total (what is left of an interrupted run; nothing for a finished one).
-        workers: Evaluation processes; all local cores when None.
+        workers: Evaluation processes; all local cores when None (see :func:`optimize`).
+        dask: Dask backend, as for :func:`optimize` (the run's original backend is not
+            remembered: each call chooses its own; results do not depend on it).
         progress: Show a progress bar on stderr.
 
     Raises:
-        OptimizeError: No usable checkpoint or state file, or invalid ``more_gens``/workers.
+        OptimizeError: No usable checkpoint or state file, invalid ``more_gens``/workers, an
+            unreachable Dask scheduler.
     """
     folder = Path(out)
     n_workers = _workers(workers)
@@ -192,10 +214,24 @@ def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None
     target = max(target, done)
     state["target_generations"] = target
     problem: LandingProblem = algorithm.problem
-    problem.set_workers(n_workers)
+    try:
+        problem.set_backend(n_workers, dask)
+    except ValueError as exc:
+        raise OptimizeError(str(exc)) from None
+    _start(problem)
     _truncate_history(folder / HISTORY, done)
     algorithm.termination = MaximumGenerationTermination(target)
     return _drive(algorithm, problem, folder, state, target, progress)
+
+
+def _start(problem: LandingProblem) -> None:
+    """Start the problem's backend now, so that a bad Dask address fails before any work."""
+    try:
+        problem.start()
+    except Exception as exc:  # noqa: BLE001 - whatever distributed raises: one line
+        problem.close()
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise OptimizeError(f"dask {problem.dask}: cannot start or connect: {msg}") from None
 
 
 def _workers(workers: int | None) -> int:
@@ -219,6 +255,7 @@ def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[
     from tqdm import tqdm
 
     done = state["generations_done"]
+    state["backend"] = {"dask": problem.dask, "workers": problem.workers}
     stats = _Stats.from_history(folder / HISTORY)
     bar = tqdm(total=target, initial=done, unit="gen", disable=not progress, file=sys.stderr,
                dynamic_ncols=True, desc="optimize")

@@ -15,18 +15,31 @@ is an *infeasible evaluation with its reason*, never an exception that stops the
 become :data:`F_FAIL`.
 
 :class:`LandingProblem` is the pymoo problem (vectorised: one call evaluates a population).
-With ``workers == 1`` rows are flown in this process; with more, in a ``spawn`` pool whose
-workers each build their FDMs once (a per-process cache, :data:`_FLEETS`) and reset them for
-every evaluation. ``Pool.map`` keeps the row order and each evaluation depends only on ``x``
-(a reset FDM flies bit-identically), so results are identical whatever the number of workers.
+With ``workers == 1`` and no Dask, rows are flown in this process. With more workers, in a
+``spawn`` ``ProcessPoolExecutor`` whose workers each build their FDMs once (a per-process
+cache, :data:`_FLEETS`) and reset them for every evaluation. With ``dask``, each row is a task
+on a Dask distributed cluster (an existing scheduler's address, or ``"local"``: a LocalCluster
+of ``workers`` processes on 127.0.0.1); a Dask worker process keeps the same module-level
+cache between tasks. Results are put back in row order and each evaluation depends only on
+``x`` (a reset FDM flies bit-identically), so they are identical whatever the backend and the
+number of workers.
+
+A worker process that dies (killed, out of memory, a crash in native code) does not stop the
+optimisation: the evaluation is retried once, alone, then recorded infeasible with reason
+:data:`WORKER_DIED` (see :class:`LandingProblem`; :data:`KILL_HOOK_ENV` is the test hook).
 """
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import math
 import multiprocessing
+import os
 import time
+from collections import deque
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -130,13 +143,166 @@ def evaluate_one(x: np.ndarray, scenarios: Sequence[Scenario],
                       wall_s=time.perf_counter() - t0)
 
 
+WORKER_DIED = "worker died (twice)"
+"""Reason of an evaluation whose worker process died on its first attempt and on its retry."""
+
+KILL_HOOK_ENV = "COLAND_TEST_KILL_ON"
+"""Test hook (environment variable, read in worker processes only).
+
+``COLAND_TEST_KILL_ON="I"`` makes the evaluation with running number ``I`` (history's ``eval``
+column, 0-based) call ``os._exit(1)`` in its worker on its first attempt; ``"I:N"`` on its
+first N attempts (``"I:2"``: it dies on the retry too and is marked :data:`WORKER_DIED`).
+Several entries are comma-separated. The in-process path (``workers == 1``, no Dask) ignores
+it. Unset, it costs one dictionary look-up per evaluation.
+"""
+
+
+def _kill_hook(index: int, attempt: int) -> None:
+    spec_ = os.environ.get(KILL_HOOK_ENV, "")
+    for item in filter(None, (s.strip() for s in spec_.split(","))):
+        idx, _, times = item.partition(":")
+        if int(idx) == index and attempt < (int(times) if times else 1):
+            os._exit(1)
+
+
 def _init_worker(scenarios: tuple[Scenario, ...]) -> None:
     global _WORKER_SCENARIOS
     _WORKER_SCENARIOS = scenarios
 
 
-def _worker_evaluate(x: np.ndarray) -> Evaluation:
+def _pool_evaluate(x: np.ndarray, index: int, attempt: int) -> Evaluation:
+    """A pool task: the worker's scenarios (set by :func:`_init_worker`)."""
+    _kill_hook(index, attempt)
     return evaluate_one(x, _WORKER_SCENARIOS)
+
+
+def _dask_evaluate(x: np.ndarray, scenarios: tuple[Scenario, ...], index: int,
+                   attempt: int) -> Evaluation:
+    """A Dask task: the worker process's FDM cache (:data:`_FLEETS`) persists between tasks."""
+    _kill_hook(index, attempt)
+    return evaluate_one(x, scenarios)
+
+
+def died_evaluation(x: np.ndarray, reason: str = WORKER_DIED) -> Evaluation:
+    """The infeasible evaluation of an ``x`` whose worker died (no flight: G = G_FAIL)."""
+    a = cons.failed_assessment(reason)
+    return Evaluation(x=np.asarray(x, dtype=float).copy(), F=np.full(len(OBJECTIVES), F_FAIL),
+                      G=a.G, raw=a.raw, feasible=False, reason=a.reason, wall_s=0.0)
+
+
+class _Pool:
+    """``workers`` spawn processes (ProcessPoolExecutor: a dead worker breaks it, detectably);
+    rebuilt after a break."""
+
+    def __init__(self, workers: int, scenarios: tuple[Scenario, ...]) -> None:
+        self.workers = workers
+        self.scenarios = scenarios
+        self._ex: ProcessPoolExecutor | None = None
+        self._owner: dict[Any, ProcessPoolExecutor] = {}
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._ex is None:
+            self._ex = ProcessPoolExecutor(self.workers,
+                                           mp_context=multiprocessing.get_context("spawn"),
+                                           initializer=_init_worker, initargs=(self.scenarios,))
+        return self._ex
+
+    def capacity(self) -> int:
+        return self.workers
+
+    def submit(self, x: np.ndarray, index: int, attempt: int) -> Any:
+        try:
+            fut = self._executor().submit(_pool_evaluate, x, index, attempt)
+        except BrokenProcessPool:
+            self._drop(self._ex)
+            fut = self._executor().submit(_pool_evaluate, x, index, attempt)
+        self._owner[fut] = self._executor()
+        return fut
+
+    def wait(self, futures: Sequence[Any]) -> set[Any]:
+        return cf.wait(futures, return_when=cf.FIRST_COMPLETED).done
+
+    def result(self, fut: Any) -> Evaluation:
+        """The evaluation; :class:`_WorkerDiedError` when its worker died."""
+        owner = self._owner.pop(fut, None)
+        try:
+            return fut.result()
+        except BrokenProcessPool as exc:
+            self._drop(owner)
+            raise _WorkerDiedError(str(exc)) from exc
+
+    def _drop(self, ex: ProcessPoolExecutor | None) -> None:
+        """Forget the broken executor ``ex`` (if it is still the current one)."""
+        if ex is not None and ex is self._ex:
+            self._ex.shutdown(wait=False, cancel_futures=True)
+            self._ex = None
+
+    def close(self) -> None:
+        self._owner.clear()
+        if self._ex is not None:
+            self._ex.shutdown(wait=True, cancel_futures=True)
+            self._ex = None
+
+
+class _Dask:
+    """A Dask ``Client``: on ``address``, or on a LocalCluster of ``workers`` processes
+    (``address == "local"``; 127.0.0.1, one thread each, no dashboard)."""
+
+    CONNECT_TIMEOUT_S = 5.0
+
+    def __init__(self, address: str, workers: int, scenarios: tuple[Scenario, ...]) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        self.scenarios = scenarios
+        self.cluster: Any = None
+        self.client: Any = None
+        try:
+            if address == "local":
+                # a lost worker fails its tasks at once (KilledWorker); the retry is ours
+                with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+                    self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                                processes=True, host="127.0.0.1",
+                                                dashboard_address=None)
+                self.client = Client(self.cluster)
+            else:
+                self.client = Client(address, timeout=self.CONNECT_TIMEOUT_S)
+        except BaseException:
+            self.close()
+            raise
+
+    def capacity(self) -> int:
+        return max(1, sum(self.client.nthreads().values()))
+
+    def submit(self, x: np.ndarray, index: int, attempt: int) -> Any:
+        # pure=False: a retry is a new task, not the erred one again
+        return self.client.submit(_dask_evaluate, x, self.scenarios, index, attempt, pure=False)
+
+    def wait(self, futures: Sequence[Any]) -> set[Any]:
+        from distributed import wait
+
+        return wait(futures, return_when="FIRST_COMPLETED").done
+
+    def result(self, fut: Any) -> Evaluation:
+        from distributed import KilledWorker
+
+        try:
+            return fut.result()
+        except KilledWorker as exc:
+            raise _WorkerDiedError(str(exc)) from exc
+
+    def close(self) -> None:
+        for obj in (self.client, self.cluster):
+            if obj is not None:
+                try:
+                    obj.close()
+                except Exception:  # noqa: BLE001, S110 - closing a half-dead cluster
+                    pass
+        self.client = self.cluster = None
+
+
+class _WorkerDiedError(Exception):
+    """The worker running an evaluation died."""
 
 
 class LandingProblem(Problem):
@@ -144,14 +310,27 @@ class LandingProblem(Problem):
 
     Args:
         scenarios: Scenarios every evaluation flies (at least one).
-        workers: Processes evaluating rows (1 = in this process).
+        workers: Processes evaluating rows (1 = in this process, unless ``dask``); with
+            ``dask="local"`` the number of LocalCluster workers.
+        dask: None (local processes), ``"local"`` (a LocalCluster on 127.0.0.1 started here)
+            or the address of an existing Dask scheduler (its workers are used; ``workers``
+            is then ignored).
 
-    The pool is created at the first evaluation and is not part of the pickled state (a
-    checkpoint); after unpickling call :meth:`set_workers` (or just evaluate: a pool of the
-    recorded size is made again). Use as a context manager or call :meth:`close`.
+    The backend (pool or Dask client/cluster) is started by :meth:`start` or at the first
+    evaluation and is not part of the pickled state (a checkpoint); after unpickling call
+    :meth:`set_backend` (or just evaluate: the recorded backend is made again). Use as a
+    context manager or call :meth:`close`.
+
+    Worker death (pool or Dask): evaluations are submitted at most as many as the backend has
+    worker threads at a time; an evaluation whose worker died is retried once, *alone* (after
+    the others in flight finished, so it cannot take an innocent one down with it), and if it
+    dies again it becomes :func:`died_evaluation` (reason :data:`WORKER_DIED`). Neighbours
+    lost with it are retried the same way and then succeed. A pool is rebuilt after a death; a
+    Dask nanny restarts its worker. Other backend errors propagate.
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], workers: int = 1) -> None:
+    def __init__(self, scenarios: Sequence[Scenario], workers: int = 1,
+                 dask: str | None = None) -> None:
         scs = tuple(scenarios)
         if not scs:
             raise ValueError("LandingProblem: expected at least one scenario, got none")
@@ -160,17 +339,36 @@ class LandingProblem(Problem):
                          vtype=float)
         self.scenarios = scs
         self.workers = 1
-        self._pool: Any = None
+        self.dask: str | None = None
+        self.n_eval = 0
+        """Evaluations made so far (the running number the kill hook and history use)."""
+        self._backend: Any = None
         self._pending: list[Evaluation] = []
-        self.set_workers(workers)
+        self.set_backend(workers, dask)
 
     def set_workers(self, workers: int) -> None:
-        """Use ``workers`` processes from the next evaluation on (closes a running pool)."""
+        """Use ``workers`` local processes from the next evaluation on (no Dask)."""
+        self.set_backend(workers, None)
+
+    def set_backend(self, workers: int, dask: str | None = None) -> None:
+        """Use ``workers`` processes or Dask from the next evaluation on (closes a running
+        backend if it changes)."""
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
-        if workers != self.workers:
+        if dask is not None and (not isinstance(dask, str) or not dask.strip()):
+            raise ValueError(f"dask: expected 'local' or a scheduler address, got {dask!r}")
+        if (workers, dask) != (self.workers, self.dask):
             self.close()
-        self.workers = workers
+        self.workers, self.dask = workers, dask
+
+    def start(self) -> None:
+        """Start the backend now (connect to Dask, start the cluster); no-op in-process."""
+        if self._backend is not None or (self.workers == 1 and self.dask is None):
+            return
+        if self.dask is not None:
+            self._backend = _Dask(self.dask, self.workers, self.scenarios)
+        else:
+            self._backend = _Pool(self.workers, self.scenarios)
 
     def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
         evals = self.evaluate_rows(X)
@@ -181,16 +379,48 @@ class LandingProblem(Problem):
         """Evaluate every row of X (n × 10) in order; the evaluations are also kept for
         :meth:`take_evaluations`."""
         rows = [np.asarray(r, dtype=float) for r in np.atleast_2d(X)]
-        if self.workers == 1:
+        if self.workers == 1 and self.dask is None:
             evals = [evaluate_one(r, self.scenarios) for r in rows]
         else:
-            if self._pool is None:
-                ctx = multiprocessing.get_context("spawn")
-                self._pool = ctx.Pool(self.workers, initializer=_init_worker,
-                                      initargs=(self.scenarios,))
-            evals = self._pool.map(_worker_evaluate, rows, chunksize=1)
+            self.start()
+            evals = self._remote(rows, self.n_eval)
+        self.n_eval += len(rows)
         self._pending.extend(evals)
         return evals
+
+    def _remote(self, rows: list[np.ndarray], first: int) -> list[Evaluation]:
+        be = self._backend
+        out: list[Evaluation | None] = [None] * len(rows)
+        attempts = [0] * len(rows)
+        fresh = deque(range(len(rows)))
+        retry: deque[int] = deque()
+        inflight: dict[Any, int] = {}
+        try:
+            while fresh or retry or inflight:
+                if retry:
+                    if not inflight:  # a retry flies alone
+                        i = retry.popleft()
+                        inflight[be.submit(rows[i], first + i, attempts[i])] = i
+                else:
+                    cap = be.capacity()
+                    while fresh and len(inflight) < cap:
+                        i = fresh.popleft()
+                        inflight[be.submit(rows[i], first + i, attempts[i])] = i
+                for fut in be.wait(list(inflight)):
+                    i = inflight.pop(fut)
+                    try:
+                        out[i] = be.result(fut)
+                    except _WorkerDiedError:
+                        attempts[i] += 1
+                        if attempts[i] >= 2:
+                            out[i] = died_evaluation(rows[i])
+                        else:
+                            retry.append(i)
+        except BaseException:
+            self.close()
+            raise
+        assert all(e is not None for e in out)
+        return out  # type: ignore[return-value]
 
     def take_evaluations(self) -> list[Evaluation]:
         """The evaluations made since the last call, in order (and forget them)."""
@@ -198,26 +428,34 @@ class LandingProblem(Problem):
         return out
 
     def close(self) -> None:
-        """Stop the worker pool, if any."""
-        if self._pool is not None:
-            self._pool.close()
-            self._pool.join()
-            self._pool = None
+        """Stop the worker pool or the Dask client (and the cluster started here), if any."""
+        if self._backend is not None:
+            be, self._backend = self._backend, None
+            be.close()
 
     def __enter__(self) -> LandingProblem:
         """The problem itself."""
         return self
 
     def __exit__(self, *exc: object) -> None:
-        """Close the pool."""
+        """Close the backend."""
         self.close()
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickled state without the pool and pending evaluations (see the class doc)."""
+        """Pickled state without the backend and pending evaluations (see the class doc)."""
         state = self.__dict__.copy()
-        state["_pool"] = None
+        state["_backend"] = None
         state["_pending"] = []
         return state
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore; checkpoints from before ``dask``/``n_eval`` existed get their defaults."""
+        state.pop("_pool", None)
+        state.setdefault("dask", None)
+        state.setdefault("n_eval", 0)
+        state.setdefault("_backend", None)
+        self.__dict__.update(state)
 
-__all__ = ["F_FAIL", "OBJECTIVES", "Evaluation", "LandingProblem", "evaluate_one"]
+
+__all__ = ["F_FAIL", "KILL_HOOK_ENV", "OBJECTIVES", "WORKER_DIED", "Evaluation",
+           "LandingProblem", "died_evaluation", "evaluate_one"]
