@@ -32,3 +32,11 @@ def short_file(tmp_path: Path) -> Path:
     path = tmp_path / "short.toml"
     path.write_text(text.replace("duration_s = 320.0", "duration_s = 20.0"))
     return path
+
+
+@pytest.fixture
+def quick_connect(monkeypatch):
+    """A 1 s Dask connect timeout (an unreachable scheduler fails fast)."""
+    from coland.harness.tuning import problem
+
+    monkeypatch.setattr(problem._Dask, "CONNECT_TIMEOUT_S", 1.0)

@@ -83,7 +83,7 @@ def test_the_hook_is_ignored_in_process(low, monkeypatch):
         assert p.evaluate_rows(spec.DEFAULT[None, :])[0].reason != WORKER_DIED
 
 
-def test_unreachable_scheduler_is_an_error_before_the_folder(low, tmp_path):
+def test_unreachable_scheduler_is_an_error_before_the_folder(low, tmp_path, quick_connect):
     with pytest.raises(OptimizeError, match=r"^dask tcp://127.0.0.1:1: cannot start or connect"):
         optimize([low], SETTINGS, tmp_path / "o", dask="tcp://127.0.0.1:1", progress=False)
     assert not (tmp_path / "o").exists()

@@ -72,5 +72,35 @@ def test_console_script_lists_the_options(tmp_path):
                          timeout=60, check=False, cwd=tmp_path)
     assert res.returncode == 0
     for opt_name in ("--scenario", "--pop", "--gens", "--seed", "--workers", "--out",
-                     "--resume", "--eta-c", "--eta-m", "--pm", "--pc"):
+                     "--resume", "--eta-c", "--eta-m", "--pm", "--pc", "--dask"):
         assert opt_name in res.stdout, opt_name
+
+
+@pytest.mark.parametrize("args,mentions", [
+    (["--dask", "tcp://127.0.0.1:1"], "dask tcp://127.0.0.1:1: cannot start or connect"),
+    (["--dask", "tcp://127.0.0.1:1", "--workers", "2"],
+     "--workers: cannot be given with --dask tcp://127.0.0.1:1"),
+    (["--dask", " "], "--dask: expected 'local' or a scheduler address"),
+])
+def test_bad_dask_exits_2_with_one_line(args, mentions, quick_connect, tmp_path, capsys):
+    code, _, err = _entry(["optimize", "--out", str(tmp_path / "o"), "--gens", "1", *args],
+                          capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("coland: error: "), err
+    assert mentions in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_dask_local_run_equals_one_process(short_file, tmp_path, capsys):
+    hist = {}
+    for name, extra in (("w1", ["--workers", "1"]), ("dask", ["--dask", "local", "--workers",
+                                                               "2"])):
+        out = tmp_path / name
+        code, _, err = _entry(["optimize", "--scenario", str(short_file), "--pop", "4",
+                               "--gens", "1", "--seed", "3", "--out", str(out),
+                               "--no-progress", *extra], capsys)
+        assert code == 0, err
+        hist[name] = opt.read_history(out / opt.HISTORY).drop(columns="wall_s")
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(hist["w1"], hist["dask"], check_exact=True)

@@ -237,9 +237,13 @@ class _Pool:
             self._ex.shutdown(wait=False, cancel_futures=True)
             self._ex = None
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
+        """Shut the pool down; ``kill``: terminate running evaluations first (interrupt)."""
         self._owner.clear()
         if self._ex is not None:
+            if kill:
+                for proc in list((getattr(self._ex, "_processes", None) or {}).values()):
+                    proc.terminate()
             self._ex.shutdown(wait=True, cancel_futures=True)
             self._ex = None
 
@@ -291,7 +295,8 @@ class _Dask:
         except KilledWorker as exc:
             raise _WorkerDiedError(str(exc)) from exc
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
+        """Close the client and the cluster started here (its workers are stopped)."""
         for obj in (self.client, self.cluster):
             if obj is not None:
                 try:
@@ -417,7 +422,7 @@ class LandingProblem(Problem):
                         else:
                             retry.append(i)
         except BaseException:
-            self.close()
+            self.close(kill=True)
             raise
         assert all(e is not None for e in out)
         return out  # type: ignore[return-value]
@@ -427,11 +432,12 @@ class LandingProblem(Problem):
         out, self._pending = self._pending, []
         return out
 
-    def close(self) -> None:
-        """Stop the worker pool or the Dask client (and the cluster started here), if any."""
+    def close(self, kill: bool = False) -> None:
+        """Stop the worker pool or the Dask client (and the cluster started here), if any;
+        ``kill`` terminates the pool's running evaluations instead of waiting for them."""
         if self._backend is not None:
             be, self._backend = self._backend, None
-            be.close()
+            be.close(kill=kill)
 
     def __enter__(self) -> LandingProblem:
         """The problem itself."""
