@@ -47,7 +47,6 @@ import math
 import os
 import pickle
 import platform
-import secrets
 import sys
 import time
 from collections.abc import Sequence
@@ -68,6 +67,7 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 from ... import __version__
 from ...controllers.fuzzy import spec
+from ..files import write_bytes_atomic, write_text_atomic
 from ..rundir import write_json
 from ..scenario import Scenario
 from . import constraints as cons
@@ -362,33 +362,16 @@ def _append_csv(rows: pd.DataFrame, path: Path) -> None:
         os.fsync(fh.fileno())
 
 
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-
-
-def _replace_atomic(path: Path, write: Any) -> None:
-    tmp = _tmp(path)
-    try:
-        with open(tmp, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def _write_csv_atomic(df: pd.DataFrame, path: Path) -> None:
     text = df.to_csv(index=False, lineterminator="\n", na_rep="NaN")
-    _replace_atomic(path, lambda fh: fh.write(text.encode("utf-8")))
+    write_text_atomic(path, text)
 
 
 def _write_checkpoint(algorithm: NSGA2, path: Path) -> None:
     blob = pickle.dumps({"format": FORMAT, "version": VERSION,
                          "generations_done": algorithm.n_iter - 1, "algorithm": algorithm},
                         protocol=pickle.HIGHEST_PROTOCOL)
-    _replace_atomic(path, lambda fh: fh.write(blob))
+    write_bytes_atomic(path, blob)
 
 
 def _load(folder: Path) -> tuple[dict[str, Any], NSGA2, int]:
