@@ -209,7 +209,7 @@ class CoordinationConfig:
     leader: str = ""
     graph: str = field(default="complete", metadata={"choices": GRAPHS})
     adjacency: tuple[tuple[float, ...], ...] = ()
-    k_consensus_ps: float = _f(0.02, lo=0.0, hi=10.0)
+    k_consensus_ps: float = _f(0.1, lo=0.0, hi=10.0)
     lambda1_ps2: float = _f(4.0, lo=0.0, hi=100.0)
     lambda2_ps: float = _f(4.0, lo=0.0, hi=100.0)
     k_obstacle: float = _f(6e6, lo=0.0, hi=1e12)

@@ -12,11 +12,16 @@ LOW_HEIGHTS_M = (40.0, 30.0, 35.0)  # scenario1's geometry from low heights: lan
 
 
 def low_scenario() -> Scenario:
-    """scenario1 with the agents 40 / 30 / 35 m high and a 30 s limit: every agent lands."""
+    """scenario1 with the agents 40 / 30 / 35 m high and a 30 s limit: every agent lands.
+
+    Its consensus is gentle (0.02 /s, not the shipped 0.1 /s), so the followers track their
+    reference closely and the hand-tuned vector stays inside Table 2's state rows.
+    """
     sc = load_scenario("scenario1")
     agents = tuple(dataclasses.replace(a, altitude_m=h)
                    for a, h in zip(sc.agents, LOW_HEIGHTS_M, strict=True))
-    return sc.replace(name="scenario1_low", agents=agents, duration_s=30.0)
+    gentle = dataclasses.replace(sc.coordination, k_consensus_ps=0.02)
+    return sc.replace(name="scenario1_low", agents=agents, duration_s=30.0, coordination=gentle)
 
 
 @pytest.fixture
