@@ -1,0 +1,206 @@
+"""``coland optimize`` and ``coland pareto``: NSGA-II tuning of the fuzzy sets."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from .cli import _Fail, _finite, main
+from .scenario import ScenarioError
+
+# --- coland optimize: NSGA-II tuning of the fuzzy sets (coland/harness/tuning) ----------------
+
+_TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "pc": 0.9,
+           "seed": 0}
+
+
+@main.command("optimize")
+@click.option("--scenario", "scenarios", multiple=True, metavar="S",
+              help="Scenario to fly in every evaluation (repeatable; a .toml file or a shipped "
+                   "name). Default: scenario1.")
+@click.option("--pop", type=int, default=None, help="Population size (Table 3: 60).")
+@click.option("--gens", type=int, default=None,
+              help="Generations (Table 3: 1000); with --resume: generations to add "
+                   "(default: what is left of the planned total).")
+@click.option("--seed", type=int, default=None, help="Random seed (default 0).")
+@click.option("--eta-c", "eta_c", type=float, default=None, callback=_finite,
+              help="SBX distribution index η_c (Table 3: 15).")
+@click.option("--eta-m", "eta_m", type=float, default=None, callback=_finite,
+              help="Polynomial mutation distribution index η_m (Table 3: 15).")
+@click.option("--pm", type=float, default=None, callback=_finite,
+              help="Mutation probability per variable (Table 3: 0.10).")
+@click.option("--pc", type=float, default=None, callback=_finite,
+              help="Crossover probability per mating (default 0.9; the paper gives none).")
+@click.option("--workers", type=int, default=None,
+              help="Evaluation processes (default: all local cores; results do not depend on "
+                   "it).")
+@click.option("--dask", "dask", metavar="ADDRESS", default=None,
+              help="Evaluate on a Dask distributed cluster: a scheduler address "
+                   "(tcp://host:8786; its workers are used, --workers is refused) or 'local' "
+                   "(a LocalCluster of --workers processes on 127.0.0.1, closed at exit).")
+@click.option("--out", type=click.Path(path_type=Path), default=None,
+              help="Folder to create (default: runs/<UTC stamp>-optimize).")
+@click.option("--resume", "resume_dir", type=click.Path(path_type=Path), default=None,
+              help="Continue the optimisation in this folder from its checkpoint.")
+@click.option("--no-progress", is_flag=True, help="Do not show the progress bar.")
+def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
+                 seed: int | None, eta_c: float | None, eta_m: float | None, pm: float | None,
+                 pc: float | None, workers: int | None, dask: str | None, out: Path | None,
+                 resume_dir: Path | None, no_progress: bool) -> None:
+    """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
+
+    Writes optimize.json, history.csv (one row per evaluation, appended every generation),
+    checkpoint.pkl (every generation) and, at the end, pareto.csv into the folder. Resume with
+    --resume DIR [--gens N]: the result equals an uninterrupted run. With --dask the
+    evaluations run on a Dask cluster; results are the same on every backend. A worker process
+    that dies is survived: its evaluation is retried once, then infeasible ("worker died
+    (twice)").
+    """
+    from .rundir import default_run_dir
+    from .scenario import load_scenario
+    from .tuning.optimize import OptimizeError, Settings, optimize, resume
+
+    if workers is not None and workers < 1:
+        raise _Fail(f"--workers: expected an integer >= 1, got {workers}")
+    if gens is not None and gens < 1:
+        raise _Fail(f"--gens: expected an integer >= 1, got {gens}")
+    if dask is not None:
+        dask = dask.strip()
+        if not dask:
+            raise _Fail("--dask: expected 'local' or a scheduler address, got ''")
+        if dask != "local" and workers is not None:
+            raise _Fail(f"--workers: cannot be given with --dask {dask} (the cluster's workers "
+                        "are used; --workers sizes only --dask local)")
+    try:
+        if resume_dir is not None:
+            fixed = {"--scenario": scenarios or None, "--pop": pop, "--seed": seed,
+                     "--eta-c": eta_c, "--eta-m": eta_m, "--pm": pm, "--pc": pc, "--out": out}
+            given = [k for k, v in fixed.items() if v is not None]
+            if given:
+                raise _Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
+                            f"are in {resume_dir / 'optimize.json'})")
+            res = resume(resume_dir, more_gens=gens, workers=workers, dask=dask,
+                         progress=not no_progress)
+        else:
+            v = {k: _TABLE3[k] if val is None else val for k, val in
+                 (("pop", pop), ("gens", gens), ("seed", seed), ("eta_c", eta_c),
+                  ("eta_m", eta_m), ("pm", pm), ("pc", pc))}
+            settings = Settings(pop_size=v["pop"], n_gen=v["gens"], eta_c=v["eta_c"],
+                                eta_m=v["eta_m"], prob_mutation_var=v["pm"],
+                                prob_crossover=v["pc"], seed=v["seed"])
+            _check_settings(settings)
+            scs = [load_scenario(s) for s in (scenarios or ("scenario1",))]
+            folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
+            res = optimize(scs, settings, folder, workers=workers, dask=dask,
+                           progress=not no_progress)
+    except (ScenarioError, OptimizeError) as exc:
+        raise _Fail(str(exc)) from None
+    feasible = int(res.pareto["feasible"].sum()) if len(res.pareto) else 0
+    click.echo(f"optimize folder: {res.out}")
+    click.echo(f"generations {res.generations}, evaluations {res.n_eval}, pareto.csv "
+               f"{feasible} feasible non-dominated solution(s)"
+               + ("" if feasible else " (no feasible evaluation yet: see history.csv reasons)"))
+
+
+def _check_settings(settings: Any) -> None:
+    """Settings errors with the option names of the command line."""
+    from .tuning.optimize import OptimizeError
+
+    option = {"pop_size": "--pop", "n_gen": "--gens", "eta_c": "--eta-c", "eta_m": "--eta-m",
+              "prob_mutation_var": "--pm", "prob_crossover": "--pc", "seed": "--seed"}
+    try:
+        settings.check()
+    except OptimizeError as exc:
+        field, _, rest = str(exc).partition(": ")
+        raise _Fail(f"{option.get(field, field)}: {rest}") from None
+
+# --- end of coland optimize -------------------------------------------------------------------
+
+
+# --- coland pareto: the front of an optimisation and the operating point (tuning/decision.py) -
+
+_PARETO_METHODS = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")  # decision.METHODS
+
+
+@main.command("pareto")
+@click.argument("opt_dir", metavar="DIR", type=click.Path(path_type=Path))
+@click.option("--choose", "do_choose", is_flag=True,
+              help="Choose the operating point (lowest cost without oscillation near the "
+                   "ground, flying the candidates) and write it as a parameter file.")
+@click.option("--method", type=click.Choice(_PARETO_METHODS), default="lowest-cost",
+              show_default=True, help="Order in which the front is tried (with --choose).")
+@click.option("--weights", nargs=2, type=float, default=(0.5, 0.5), show_default=True,
+              callback=_finite, help="J1, J2 weights of pseudo-weights and asf.")
+@click.option("--out", type=click.Path(path_type=Path), default=None,
+              help="Parameter file to write with --choose (default: DIR/chosen_params.json).")
+def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float, float],
+               out: Path | None) -> None:
+    """Print the Pareto front of the optimisation in DIR and draw DIR/pareto.png (Figure 2).
+
+    The front is recomputed from history.csv (non-dominated feasible evaluations). With
+    --choose, front points are flown again in the --method order on the optimisation's
+    scenarios and the first that lands without oscillating near the ground is written as a
+    parameter file for `coland run --params`. With no feasible evaluation, the least-violating
+    one is written instead, and the output and the file's provenance say so.
+    """
+    from .plots import pareto_figure, save_figure
+    from .tuning.decision import (
+        NO_FEASIBLE,
+        DecisionError,
+        choose,
+        front_table,
+        load_run,
+        write_choice,
+    )
+
+    if out is not None and not do_choose:
+        raise _Fail("--out: only with --choose")
+    try:
+        run = load_run(opt_dir)
+        decision = choose(run, method=method, weights=weights) if do_choose else None
+    except DecisionError as exc:
+        raise _Fail(str(exc)) from None
+    for note in run.notes:
+        click.echo(f"note: {note}")
+    n_feas = int(run.history["feasible"].sum())
+    click.echo(f"{opt_dir}: {len(run.history)} evaluations in {run.generations} generation(s), "
+               f"{n_feas} feasible, front of {len(run.front)}")
+    if len(run.front):
+        click.echo(front_table(run.front, decision.eval if decision is not None else None))
+    chosen = decision.row if decision is not None else None
+    png = opt_dir / "pareto.png"
+    try:
+        title = (f"{opt_dir.name}: no feasible evaluation (star: least-violating)"
+                 if decision is not None and decision.fallback == NO_FEASIBLE else "")
+        save_figure(pareto_figure(run.history, run.front, chosen, title=title), png, dpi=150)
+    except OSError as exc:
+        raise _Fail(f"{png}: cannot write: {exc}") from None
+    click.echo(f"wrote {png}")
+    if decision is None:
+        return
+    for ck in decision.checks:
+        click.echo(f"checked {ck.summary()}")
+    for note in decision.notes:
+        click.echo(f"note: {note}")
+    if decision.fallback == NO_FEASIBLE:
+        click.echo("coland: warning: no feasible evaluation; the written point is the "
+                   "least-violating one, not a Pareto point", err=True)
+    elif decision.fallback is not None:
+        click.echo(f"coland: warning: {decision.notes[-1]}", err=True)
+    path = out if out is not None else opt_dir / "chosen_params.json"
+    command = " ".join(["coland pareto", str(opt_dir), "--choose", "--method", method,
+                        "--weights", *(f"{w:g}" for w in weights),
+                        *(["--out", str(out)] if out is not None else [])])
+    try:
+        write_choice(path, run, decision, command)
+    except OSError as exc:
+        raise _Fail(f"--out {path}: cannot write: {exc}") from None
+    r = decision.row
+    click.echo(f"chosen: eval {decision.eval} (generation {int(r['generation'])}), J1 "
+               f"{r['F_J1']:.6g}, J2 {r['F_J2']:.6g} deg2 s, method {method}"
+               + (f", fallback {decision.fallback}" if decision.fallback else ""))
+    click.echo(f"wrote {path}")
+
+# --- end of coland pareto ---------------------------------------------------------------------
