@@ -47,8 +47,3 @@ def clip_kernel(U: np.ndarray) -> np.ndarray:
     """Saturate a command matrix at the actuator limits (in place; returns ``U``)."""
     _clip(U, CMD_LOWER, CMD_UPPER)
     return U
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Wrap angles [rad] to [−π, π)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi

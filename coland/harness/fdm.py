@@ -122,8 +122,8 @@ class Aircraft:
 
     ``reset`` puts it at an initial condition with the surfaces at the trim commands;
     ``read_state`` gives the control state (layout ``controllers.signals.STATE``, x and y with
-    the agent's start offsets added), ``read_extra`` the telemetry extras (:data:`EXTRA`),
-    ``contact`` the any-contact flag; ``write`` takes a command vector (layout
+    the agent's start offsets added), ``read_extra`` the telemetry extras (:data:`EXTRA`);
+    ``write`` takes a command vector (layout
     ``controllers.signals.CMD``, absolute deflections in rad); ``step`` advances one dt.
     """
 
@@ -165,16 +165,18 @@ class Aircraft:
         self._offset[sig.Y_] = y0_m
 
     def read_state(self) -> np.ndarray:
-        """The control state (layout ``controllers.signals.STATE``) in SI units."""
-        return np.array(list(map(_GET, self._state_nodes))) * _SCALE_STATE + self._offset
+        """The control state (layout ``controllers.signals.STATE``) in SI units (one agent's
+        :meth:`BatchIO.read_state`, for scripts and diagnostics)."""
+        X = np.zeros((1, len(sig.STATE)))
+        BatchIO([self], [0]).read_state(X)
+        return X[0]
 
     def read_extra(self) -> np.ndarray:
-        """The telemetry extras (layout :data:`EXTRA`) in SI units."""
-        return np.array(list(map(_GET, self._extra_nodes))) * _SCALE_EXTRA
-
-    def contact(self) -> bool:
-        """True when any gear or structure contact touches the ground."""
-        return self._contact_node.get_double_value() > 0.0
+        """The telemetry extras (layout :data:`EXTRA`) in SI units (one agent's
+        :meth:`BatchIO.read_extra`)."""
+        XE = np.zeros((1, len(EXTRA)))
+        BatchIO([self], [0]).read_extra(XE)
+        return XE[0]
 
     def write(self, commands: np.ndarray) -> None:
         """Write a command vector (layout ``controllers.signals.CMD``) to the FCS inputs."""

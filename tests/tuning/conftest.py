@@ -45,3 +45,13 @@ def quick_connect(monkeypatch):
     from coland.harness.tuning import problem
 
     monkeypatch.setattr(problem._Dask, "CONNECT_TIMEOUT_S", 1.0)
+
+
+def cli_entry(argv, capsys):
+    """Run ``coland`` in process: (exit code, stdout, stderr)."""
+    from coland.harness import cli
+
+    with pytest.raises(SystemExit) as info:
+        cli.entry(argv)
+    cap = capsys.readouterr()
+    return info.value.code, cap.out, cap.err

@@ -155,10 +155,9 @@ def test_missing_pareto_csv_is_recomputed(tmp_path):
 
 
 def _entry(argv, capsys):
-    with pytest.raises(SystemExit) as info:
-        cli.entry(argv)
-    cap = capsys.readouterr()
-    return info.value.code, cap.out, cap.err
+    from conftest import cli_entry
+
+    return cli_entry(argv, capsys)
 
 
 def test_cli_choose_flies_writes_params_and_figure(tmp_path, capsys, monkeypatch):

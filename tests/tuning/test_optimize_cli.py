@@ -7,17 +7,15 @@ from pathlib import Path
 
 import pytest
 
-from coland.harness import cli
 from coland.harness.tuning import optimize as opt
 
 COLAND = Path(sys.executable).parent / "coland"
 
 
 def _entry(argv, capsys):
-    with pytest.raises(SystemExit) as info:
-        cli.entry(argv)
-    cap = capsys.readouterr()
-    return info.value.code, cap.out, cap.err
+    from conftest import cli_entry
+
+    return cli_entry(argv, capsys)
 
 
 def test_tiny_run_then_resume(short_file, tmp_path, capsys):
