@@ -53,6 +53,7 @@ def test_missing_rise_time_with_a_step_violates_the_row():
 def test_state_deviations_from_a_synthetic_table():
     n = 4
     df = pd.DataFrame({
+        "agent": ["A1"] * n, "time_s": [0.0, 0.05, 0.1, 0.15],
         "speed_mps": [40.0] * n, "hdot_ref_mps": [-2.0] * n, "alpha_trim_deg": [8.0] * n,
         "theta_deg": [8.0 + math.degrees(math.asin(-0.05))] * 3 + [30.0],
         "gamma_deg": [math.degrees(math.asin(-0.05))] * n, "nz_g": [1.0, 1.2, 0.9, 5.0],
@@ -71,6 +72,37 @@ def test_state_deviations_from_a_synthetic_table():
     assert d["alpha_dev"] == pytest.approx(1.0)
     assert d["elevator_dev"] == pytest.approx(1.0)
     assert d["tvc_dev"] == pytest.approx(1.5)
+
+
+def _manoeuvre_table(agent: str, t0_steady: float) -> pd.DataFrame:
+    """One agent at 20 Hz: reference accelerating at 1 m/s² until t0_steady, then steady."""
+    t = np.arange(0.0, t0_steady + 30.0, 0.05)
+    hd_ref = np.where(t < t0_steady, -2.0 + t, -2.0 + t0_steady)
+    err = np.where(t < t0_steady + 5.0, 3.0, 0.2)  # 3 m lag in the transient, 0.2 m after it
+    return pd.DataFrame({"agent": agent, "time_s": t, "hdot_ref_mps": hd_ref,
+                         "h_ref_m": 100.0, "h_m": 100.0 + err, "status": "flying"})
+
+
+def test_regulation_rows_start_settle_time_after_the_reference_stops_changing():
+    df = pd.concat([_manoeuvre_table("A1", 4.0), _manoeuvre_table("A2", 8.0)],
+                   ignore_index=True)
+    steady = cons.regulation_rows(df)
+    for agent, t0 in (("A1", 4.0), ("A2", 8.0)):
+        own = (df["agent"] == agent).to_numpy()
+        t = df["time_s"].to_numpy()[own & steady]
+        # the last busy row is the one straddling t0 (central difference), so regulation
+        # begins SETTLE_S after it, within one row spacing
+        assert t.min() == pytest.approx(t0 + cons.SETTLE_S, abs=0.051), agent
+        assert np.all(steady[own & (df["time_s"].to_numpy() >= t0 + cons.SETTLE_S + 0.1)])
+    err = (df["h_m"] - df["h_ref_m"]).to_numpy()
+    assert np.max(np.abs(err[steady])) == pytest.approx(0.2), "the 3 m transient is left out"
+
+
+def test_a_reference_that_never_settles_has_no_regulation_row():
+    t = np.arange(0.0, 5.0, 0.05)
+    df = pd.DataFrame({"agent": "A1", "time_s": t, "hdot_ref_mps": -2.0 + t,
+                       "status": "flying"})
+    assert not cons.regulation_rows(df).any()
 
 
 def test_assess_a_real_flight_landed_and_crashed(low):

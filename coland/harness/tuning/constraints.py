@@ -26,8 +26,8 @@ gamma_dev      max |γ − γ_ref|                    rad     0.5    gamma_deg, 
                                                                  speed_mps
 nz_dev         max |n_z − 1|                      g       1.0    nz_g
 q_dev          max |q|                            rad/s   0.5    q_degps
-hdot_dev       max |ḣ − ḣ_ref|                    m/s     0.5    hdot_mps, hdot_ref_mps
-h_dev          max |h − h_ref|                    m       0.5    h_m, h_ref_m
+hdot_dev       max |ḣ − ḣ_ref| in regulation      m/s     0.5    hdot_mps, hdot_ref_mps
+h_dev          max |h − h_ref| in regulation      m       0.5    h_m, h_ref_m
 alpha_dev      max |α − α_trim|                   deg     5.0    alpha_deg, alpha_trim_deg
 elevator_dev   max |δe − δe_trim|                 deg     20.0   elevator_deg, elevator_trim_deg
 tvc_dev        max |δT − δT_trim| (δT_trim = 0)   deg     20.0   tvc_deg
@@ -35,6 +35,18 @@ overshoot      overshoot_pct (metrics)            %       10.0   h_m, h_cons_m
 sse            steady_state_error (metrics)       \\-      0.02   h_m, h_cons_m
 rise_time      rise_time_s (metrics)              s       30.0   h_m, h_cons_m
 =============  =================================  ======  =====  ==============================
+
+**The tracking rows X_ḣ and X_h are judged in regulation.** Their deviations are taken only
+over the rows on which the agent's reference has been steady (|ḧ_ref| ≤
+:data:`STEADY_REF_ACCEL_MPS2`) for at least :data:`SETTLE_S` seconds
+(:func:`regulation_rows`), i.e. "around the equilibrium point" in the paper's words; the
+transients the coordination layer commands (the consensus join, the obstacle climb, the flare)
+are judged by the step-response rows PO, SSE, TR instead. Read over the whole flight these two
+rows are infeasible for *any* controller of this structure: a reference that changes its climb
+rate at 1 m/s² is followed with the aircraft's path lag (τ ≈ 0.9 s), i.e. ḣ lags by ≈ τ·ḧ_ref ≈
+0.9 m/s and h by ≈ τ·ḧ_ref / k_h ≈ 3 m, while the consensus steps of scenario1 (50 and 100 m)
+cannot rise inside TR = 30 s without such accelerations. An agent whose reference is never
+steady is judged over all its airborne rows.
 
 Units of θ, γ and q: Table 2 prints "[−0.5, 0.5]" without a unit for X_θ, X_γ and X_q, while it
 writes "deg" for α and the actuators and "m" for h and ḣ. We read the unmarked ones in the SI
@@ -89,8 +101,8 @@ ROWS: tuple[Row, ...] = (
     Row("gamma_dev", "X_γ", "rad", 0.5, "max |γ − γ_ref|, γ_ref = asin(ḣ_ref / V)"),
     Row("nz_dev", "X_nz", "g", 1.0, "max |n_z − 1| over airborne rows"),
     Row("q_dev", "X_q", "rad/s", 0.5, "max |q| over airborne rows"),
-    Row("hdot_dev", "X_ḣ", "m/s", 0.5, "max |ḣ − ḣ_ref| over airborne rows"),
-    Row("h_dev", "X_h", "m", 0.5, "max |h − h_ref| over airborne rows"),
+    Row("hdot_dev", "X_ḣ", "m/s", 0.5, "max |ḣ − ḣ_ref| over airborne rows in regulation"),
+    Row("h_dev", "X_h", "m", 0.5, "max |h − h_ref| over airborne rows in regulation"),
     Row("alpha_dev", "X_α", "deg", 5.0, "max |α − α_trim| over airborne rows"),
     Row("elevator_dev", "δ_ELE", "deg", 20.0, "max |δe − δe_trim| over airborne rows"),
     Row("tvc_dev", "δ_TB", "deg", 20.0, "max |δT| over airborne rows (TVC trim is 0)"),
@@ -106,6 +118,15 @@ N_CONSTR = len(ROWS)
 
 _DEG = math.pi / 180.0
 _STATE_ROWS = NAMES[:9]
+_TRACKING_ROWS = ("hdot_dev", "h_dev")
+
+STEADY_REF_ACCEL_MPS2 = 0.05
+"""|ḧ_ref| at or below which an agent's reference counts as steady [m/s²] (5 % of the
+shipped scenarios' reference acceleration bound, 1 m/s²)."""
+
+SETTLE_S = 10.0
+"""How long the reference must have been steady before a row is in regulation [s]: three
+time constants of the altitude loop (1/k_h = 3.3 s with the shipped k_h = 0.3 /s)."""
 _RESPONSE_KEYS = {"overshoot": "overshoot_pct", "sse": "steady_state_error",
                   "rise_time": "rise_time_s"}
 
@@ -165,7 +186,37 @@ def state_deviations(df: pd.DataFrame) -> dict[str, float]:
         "elevator_dev": col["elevator_deg"] - col["elevator_trim_deg"],
         "tvc_dev": col["tvc_deg"],
     }
-    return {k: _max_abs(a) for k, a in dev.items()}
+    out = {k: _max_abs(a) for k, a in dev.items()}
+    steady = regulation_rows(air)
+    for k in _TRACKING_ROWS:  # tracking rows: where the reference has been steady, if ever
+        if not math.isnan(out[k]) and steady.any():
+            out[k] = _max_abs(dev[k][steady])
+    return out
+
+
+def regulation_rows(air: pd.DataFrame) -> np.ndarray:
+    """Mask of the airborne rows on which an agent *regulates* around a steady reference.
+
+    A row is in regulation when the agent's reference vertical speed ``hdot_ref_mps`` has not
+    changed faster than :data:`STEADY_REF_ACCEL_MPS2` during the preceding
+    :data:`SETTLE_S` seconds (ḧ_ref by central differences of the logged column, per agent).
+    ``air`` holds airborne rows in table order; the mask is aligned with it.
+    """
+    mask = np.zeros(len(air), dtype=bool)
+    agents = air["agent"].astype(str).to_numpy()
+    t_all = air["time_s"].to_numpy(float)
+    hd_all = air["hdot_ref_mps"].to_numpy(float)
+    for agent in dict.fromkeys(agents):
+        idx = np.flatnonzero(agents == agent)
+        t, hd = t_all[idx], hd_all[idx]
+        if len(t) < 2:
+            continue
+        with np.errstate(invalid="ignore", divide="ignore"):
+            busy = ~(np.abs(np.gradient(hd, t)) <= STEADY_REF_ACCEL_MPS2)  # NaN counts as busy
+        # time of the latest busy row at or before each row (−inf before the first)
+        last_busy = np.maximum.accumulate(np.where(busy, t, -np.inf))
+        mask[idx] = t - last_busy >= SETTLE_S
+    return mask
 
 
 def _max_abs(a: np.ndarray) -> float:
@@ -251,4 +302,4 @@ def failed_assessment(reason: str) -> Assessment:
 
 __all__ = ["G_FAIL", "LIMITS", "NAMES", "N_CONSTR", "ROWS", "Assessment", "Row", "assess",
            "failed_assessment", "failure_of", "g_columns", "response_values",
-           "state_deviations"]
+           "regulation_rows", "state_deviations"]
