@@ -136,29 +136,25 @@ def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: i
         return nc
     if not _above(mf, r, m, peak, y):
         return nc  # the peak is below the cut: the predicate is false everywhere
-    x0 = xo[r, 0]
-    dx = (xo[r, P - 1] - x0) / (P - 1)
-    if 0.0 < y < 1.0:
-        half = sigma * math.sqrt(-2.0 * math.log(y))
-        lo_guess = math.ceil((center - half - x0) / dx)
-        hi_guess = math.floor((center + half - x0) / dx)
-    else:
-        lo_guess = 0
-        hi_guess = P - 1
-    # first index at or left of the peak where the predicate holds
-    k = min(max(lo_guess, 0), peak)
-    while k > 0 and _above(mf, r, m, k - 1, y):
-        k -= 1
-    while not _above(mf, r, m, k, y):
-        k += 1
-    if k > 0:
-        nc = _add_crossing(xo, mf, r, m, k - 1, y, cross, cidx, nc)
-    # last index at or right of the peak where the predicate holds
-    k = min(max(hi_guess, peak), P - 1)
-    while k < P - 1 and _above(mf, r, m, k + 1, y):
-        k += 1
-    while not _above(mf, r, m, k, y):
-        k -= 1
+    # the predicate is monotone on either side of the peak: bisect for the first index at or
+    # left of the peak where it holds, and the last one at or right of it
+    lo, hi = 0, peak
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if _above(mf, r, m, mid, y):
+            hi = mid
+        else:
+            lo = mid + 1
+    if lo > 0:
+        nc = _add_crossing(xo, mf, r, m, lo - 1, y, cross, cidx, nc)
+    lo, hi = peak, P - 1
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if _above(mf, r, m, mid, y):
+            lo = mid
+        else:
+            hi = mid - 1
+    k = lo
     if k < P - 1:
         nc = _add_crossing(xo, mf, r, m, k, y, cross, cidx, nc)
     return nc
