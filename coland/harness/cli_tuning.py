@@ -12,6 +12,8 @@ from .scenario import ScenarioError
 
 # --- coland optimize: NSGA-II tuning of the fuzzy sets (coland/harness/tuning) ----------------
 
+_TELEMETRY = ("pareto", "all", "none")  # tuning.runs.TELEMETRY_MODES (imported lazily)
+
 _TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "pc": 0.9,
            "seed": 0}
 
@@ -44,15 +46,21 @@ _TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "p
               help="Folder to create (default: runs/<UTC stamp>-optimize).")
 @click.option("--resume", "resume_dir", type=click.Path(path_type=Path), default=None,
               help="Continue the optimisation in this folder from its checkpoint.")
+@click.option("--telemetry", type=click.Choice(_TELEMETRY), default=None,
+              help="Run folders to write: 'pareto' (default) every Pareto member's at the end "
+                   "(DIR/pareto/<eval>/<scenario>/), 'all' also every evaluation's as it is "
+                   "made (DIR/evals/<eval>/<scenario>/), 'none'. Kept for --resume.")
 @click.option("--no-progress", is_flag=True, help="Do not show the progress bar.")
 def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
                  seed: int | None, eta_c: float | None, eta_m: float | None, pm: float | None,
                  pc: float | None, workers: int | None, dask: str | None, out: Path | None,
-                 resume_dir: Path | None, no_progress: bool) -> None:
+                 resume_dir: Path | None, telemetry: str | None, no_progress: bool) -> None:
     """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
 
     Writes optimize.json, history.csv (one row per evaluation, appended every generation),
-    checkpoint.pkl (every generation) and, at the end, pareto.csv into the folder. Resume with
+    checkpoint.pkl (every generation) and, at the end, pareto.csv and the run folders of the
+    Pareto members (what `coland run` writes: DIR/pareto/<eval>/<scenario>/; see --telemetry;
+    re-flown locally, so history.csv does not depend on it) into the folder. Resume with
     --resume DIR [--gens N]: the result equals an uninterrupted run. With --dask the
     evaluations run on a Dask cluster; results are the same on every backend. A worker process
     that dies is survived: its evaluation is retried once, then infeasible ("worker died
@@ -76,7 +84,8 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
     try:
         if resume_dir is not None:
             fixed = {"--scenario": scenarios or None, "--pop": pop, "--seed": seed,
-                     "--eta-c": eta_c, "--eta-m": eta_m, "--pm": pm, "--pc": pc, "--out": out}
+                     "--eta-c": eta_c, "--eta-m": eta_m, "--pm": pm, "--pc": pc, "--out": out,
+                     "--telemetry": telemetry}
             given = [k for k, v in fixed.items() if v is not None]
             if given:
                 raise _Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
@@ -94,7 +103,7 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
             scs = [load_scenario(s) for s in (scenarios or ("scenario1",))]
             folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
             res = optimize(scs, settings, folder, workers=workers, dask=dask,
-                           progress=not no_progress)
+                           progress=not no_progress, telemetry=telemetry or _TELEMETRY[0])
     except (ScenarioError, OptimizeError) as exc:
         raise _Fail(str(exc)) from None
     feasible = int(res.pareto["feasible"].sum()) if len(res.pareto) else 0
@@ -102,6 +111,19 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
     click.echo(f"generations {res.generations}, evaluations {res.n_eval}, pareto.csv "
                f"{feasible} feasible non-dominated solution(s)"
                + ("" if feasible else " (no feasible evaluation yet: see history.csv reasons)"))
+    if res.eval_runs is not None:
+        _echo_runs(res.eval_runs, "evaluation run folders")
+    if res.pareto_runs is not None:
+        _echo_runs(res.pareto_runs, "pareto run folders")
+
+
+def _echo_runs(report: Any, label: str) -> None:
+    """What a run-folder writer did (tuning.runs.WriteReport), failures as warnings."""
+    for note in report.notes:
+        click.echo(f"note: {note}")
+    click.echo(f"{label}: {report.summary()}")
+    for ev, err in sorted(report.errors.items()):
+        click.echo(f"coland: warning: eval {ev}: run folder not written: {err}", err=True)
 
 
 def _check_settings(settings: Any) -> None:
@@ -135,8 +157,13 @@ _PARETO_METHODS = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")  # d
               callback=_finite, help="J1, J2 weights of pseudo-weights and asf.")
 @click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Parameter file to write with --choose (default: DIR/chosen_params.json).")
+@click.option("--no-runs", is_flag=True,
+              help="Do not (re)write the members' run folders in DIR/pareto.")
+@click.option("--workers", type=int, default=None,
+              help="Processes writing the run folders (default: all local cores).")
+@click.option("--no-progress", is_flag=True, help="Do not show the progress bar.")
 def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float, float],
-               out: Path | None) -> None:
+               out: Path | None, no_runs: bool, workers: int | None, no_progress: bool) -> None:
     """Print the Pareto front of the optimisation in DIR and draw DIR/pareto.png (Figure 2).
 
     The front is recomputed from history.csv (non-dominated feasible evaluations). With
@@ -144,6 +171,11 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     scenarios and the first that lands without oscillating near the ground is written as a
     parameter file for `coland run --params`. With no feasible evaluation, the least-violating
     one is written instead, and the output and the file's provenance say so.
+
+    Unless --no-runs, the run folders of the front's members (what `coland run` writes) are
+    completed in DIR/pareto/<eval>/<scenario>/: missing ones are flown (or copied from
+    DIR/evals), complete ones kept, those of evaluations no longer on the front removed; with
+    no feasible evaluation, the least-violating one's, in DIR/pareto/least-violating-<eval>/.
     """
     from .plots import pareto_figure, save_figure
     from .tuning.decision import (
@@ -157,6 +189,8 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
 
     if out is not None and not do_choose:
         raise _Fail("--out: only with --choose")
+    if workers is not None and workers < 1:
+        raise _Fail(f"--workers: expected an integer >= 1, got {workers}")
     try:
         run = load_run(opt_dir)
         decision = choose(run, method=method, weights=weights) if do_choose else None
@@ -178,6 +212,8 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     except OSError as exc:
         raise _Fail(f"{png}: cannot write: {exc}") from None
     click.echo(f"wrote {png}")
+    if not no_runs:
+        _pareto_runs(run, workers, not no_progress)
     if decision is None:
         return
     for ck in decision.checks:
@@ -202,5 +238,24 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
                f"{r['F_J1']:.6g}, J2 {r['F_J2']:.6g} deg2 s, method {method}"
                + (f", fallback {decision.fallback}" if decision.fallback else ""))
     click.echo(f"wrote {path}")
+
+
+
+def _pareto_runs(run: Any, workers: int | None, progress: bool) -> None:
+    """Complete DIR/pareto (tuning.runs.write_pareto_runs) and say what was done."""
+    import os
+
+    from .tuning.decision import DecisionError
+    from .tuning.runs import write_pareto_runs
+
+    try:
+        scenarios = run.scenarios()
+    except DecisionError as exc:
+        click.echo(f"note: no run folders written: {exc}")
+        return
+    n = (os.cpu_count() or 1) if workers is None else workers
+    report = write_pareto_runs(run.folder, run.history, scenarios, workers=n,
+                               progress=progress)
+    _echo_runs(report, "pareto run folders")
 
 # --- end of coland pareto ---------------------------------------------------------------------

@@ -115,15 +115,14 @@ def _add_crossing(xo: np.ndarray, mf: np.ndarray, r: int, m: int, k: int, y: flo
 
 @kernel
 def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: int,
-               center: float, sigma: float, cross: np.ndarray, cidx: np.ndarray,
-               nc: int) -> int:
+               cross: np.ndarray, cidx: np.ndarray, nc: int) -> int:
     """Append the points where set m of row r crosses level ``y`` (skfuzzy's
     ``_interp_universe_fast``: wherever ``mf >= y`` — ``mf > 0`` for y = 0 — changes between
     neighbouring samples) to ``cross[nc:]``; return the new count.
 
     For a unimodal set the predicate holds on one run of samples around the peak; its ends are
-    found from the Gaussian's own formula (x = c ± σ√(−2 ln y)) and then corrected on the
-    samples themselves, so the result is exactly the scan's, without scanning.
+    found by bisection on the samples of either side, so the result is exactly the scan's,
+    without scanning.
     """
     P = mf.shape[2]
     if peak < 0:  # not unimodal: scan like skfuzzy
@@ -134,27 +133,29 @@ def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: i
                 nc = _add_crossing(xo, mf, r, m, k, y, cross, cidx, nc)
             prev = nxt
         return nc
-    if not _above(mf, r, m, peak, y):
+    # mf > 0 is mf >= the least subnormal (no fastmath: subnormals are kept), so one
+    # comparison serves both cases of the predicate
+    ye = y if y != 0.0 else 5e-324
+    if not mf[r, m, peak] >= ye:
         return nc  # the peak is below the cut: the predicate is false everywhere
-    # the predicate is monotone on either side of the peak: bisect for the first index at or
-    # left of the peak where it holds, and the last one at or right of it
-    lo, hi = 0, peak
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if _above(mf, r, m, mid, y):
-            hi = mid
-        else:
-            lo = mid + 1
+    # the predicate is monotone on either side of the peak: branch-free bisection for the
+    # first index at or left of the peak where it holds ...
+    lo = 0
+    n = peak + 1
+    while n > 1:
+        half = n >> 1
+        lo = lo + half if mf[r, m, lo + half - 1] < ye else lo
+        n -= half
     if lo > 0:
         nc = _add_crossing(xo, mf, r, m, lo - 1, y, cross, cidx, nc)
-    lo, hi = peak, P - 1
-    while lo < hi:
-        mid = (lo + hi + 1) // 2
-        if _above(mf, r, m, mid, y):
-            lo = mid
-        else:
-            hi = mid - 1
-    k = lo
+    # ... and for the first index right of the peak where it fails (P if none)
+    lo = peak
+    n = P - peak
+    while n > 1:
+        half = n >> 1
+        lo = lo + half if mf[r, m, lo + half - 1] >= ye else lo
+        n -= half
+    k = lo + (1 if mf[r, m, lo] >= ye else 0) - 1  # the last index where it holds
     if k < P - 1:
         nc = _add_crossing(xo, mf, r, m, k, y, cross, cidx, nc)
     return nc
@@ -162,9 +163,9 @@ def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: i
 
 @kernel
 def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
-              uo: np.ndarray, mfo: np.ndarray, co: np.ndarray, so: np.ndarray,
-              peak: np.ndarray, rules: np.ndarray, rows: np.ndarray, x1: np.ndarray,
-              x2: np.ndarray, out: np.ndarray, work: np.ndarray, iwork: np.ndarray) -> None:
+              uo: np.ndarray, mfo: np.ndarray, peak: np.ndarray, rules: np.ndarray,
+              rows: np.ndarray, x1: np.ndarray, x2: np.ndarray, out: np.ndarray,
+              work: np.ndarray, iwork: np.ndarray) -> None:
     n_eval = x1.shape[0]
     n_in = mf1.shape[1]
     n_out = mfo.shape[1]
@@ -223,8 +224,7 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
         nc = 0
         for q in range(no):
             m = order[q]
-            nc = _crossings(uo, mfo, r, m, cut[m], peak[r, m], co[r, m], so[r], cross, cidx,
-                            nc)
+            nc = _crossings(uo, mfo, r, m, cut[m], peak[r, m], cross, cidx, nc)
         for q in range(1, nc):  # insertion sort (a few dozen points)
             v = cross[q]
             vi = cidx[q]
@@ -341,7 +341,7 @@ class _Prepared:
         self.work = np.empty(2 * n_in + n_out + 3 * ncm + 3 * P)
         self.iwork = np.empty(2 * n_out + 2 * ncm + P, dtype=np.int64)
         self.identity = np.arange(n, dtype=np.int64)
-        self.args = (s.u1, s.mf1, s.u2, s.mf2, s.uo, s.mfo, s.centerso, s.sigmao, self.peak,
+        self.args = (s.u1, s.mf1, s.u2, s.mf2, s.uo, s.mfo, self.peak,
                      s.fis.rules)
 
 

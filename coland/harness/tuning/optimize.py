@@ -22,7 +22,14 @@ The run folder holds:
 * ``checkpoint.pkl`` — the pickled pymoo algorithm after the last complete generation (its
   problem without the worker pool or Dask client/cluster), replaced atomically;
 * ``pareto.csv`` — at the end of a call: the non-dominated *feasible* evaluations of the whole
-  history, history's columns, sorted by J1 (header only when nothing was feasible).
+  history, history's columns, sorted by J1 (header only when nothing was feasible);
+* ``pareto/<eval id>/<scenario>/`` — at the end of a call (``telemetry`` ``"pareto"``, the
+  default, or ``"all"``): the run folder ``coland run`` writes, of every Pareto member on every
+  scenario (``pareto/least-violating-<eval id>/`` when nothing is feasible);
+* ``evals/<eval id>/<scenario>/`` — with ``telemetry="all"``: every evaluation's run folder,
+  written after its generation, before the history row. Both are re-flown in local processes
+  after the evaluations (:mod:`.runs`), so the history does not depend on the setting.
+  ``optimize.json``'s ``telemetry`` keeps the setting for a resume (absent: ``"pareto"``).
 
 Loop (pymoo 0.6.2, design.md): the algorithm is set up with the termination and seed (what
 ``minimize()`` does; never via ``NSGA2(termination=...)``, which pymoo overwrites) and stepped
@@ -121,13 +128,17 @@ class Settings:
 
 @dataclass(frozen=True)
 class OptimizeResult:
-    """What an optimisation call leaves: its folder, progress and the Pareto set."""
+    """What an optimisation call leaves: its folder, progress, the Pareto set and the run
+    folders written (``pareto_runs``: None with ``telemetry="none"``; ``eval_runs``: None
+    unless ``telemetry="all"``; :class:`.runs.WriteReport`)."""
 
     out: Path
     generations: int
     n_eval: int
     pareto: pd.DataFrame
     history: Path
+    pareto_runs: Any = None
+    eval_runs: Any = None
 
 
 def make_algorithm(settings: Settings) -> NSGA2:
@@ -141,7 +152,7 @@ def make_algorithm(settings: Settings) -> NSGA2:
 
 def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path, *,
              workers: int | None = None, dask: str | None = None,
-             progress: bool = True) -> OptimizeResult:
+             progress: bool = True, telemetry: str = "pareto") -> OptimizeResult:
     """Run NSGA-II for ``settings.n_gen`` generations into the new folder ``out``.
 
     Args:
@@ -153,12 +164,21 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
         dask: None (local processes), ``"local"`` (a LocalCluster on 127.0.0.1) or the
             address of an existing Dask scheduler (``tcp://host:8786``). Results are the same.
         progress: Show a progress bar on stderr.
+        telemetry: Run folders to write (:data:`.runs.TELEMETRY_MODES`): ``"pareto"`` (the
+            Pareto members' at the end), ``"all"`` (every evaluation's too, as it is made) or
+            ``"none"``. Kept in ``optimize.json`` for :func:`resume`; no effect on the history.
 
     Raises:
-        OptimizeError: Invalid settings, workers or folder; a Dask scheduler that cannot be
-            reached (checked before the folder is made).
+        OptimizeError: Invalid settings, workers, telemetry or folder; a Dask scheduler that
+            cannot be reached (checked before the folder is made).
     """
+    from .runs import check_telemetry
+
     settings.check()
+    try:
+        check_telemetry(telemetry)
+    except ValueError as exc:
+        raise OptimizeError(str(exc)) from None
     n_workers = _workers(workers)
     folder = Path(out)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
@@ -182,7 +202,7 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
              "versions": _versions(),
              "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
              "target_generations": settings.n_gen, "generations_done": 0, "n_eval": 0,
-             "finished": False}
+             "finished": False, "telemetry": telemetry}
     write_json(state, folder / STATE)
     return _drive(algorithm, problem, folder, state, settings.n_gen, progress)
 
@@ -200,6 +220,9 @@ def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None
             remembered: each call chooses its own; results do not depend on it).
         progress: Show a progress bar on stderr.
 
+    The run's ``telemetry`` setting is kept (``"pareto"`` for a folder whose ``optimize.json``
+    predates it).
+
     Raises:
         OptimizeError: No usable checkpoint or state file, invalid ``more_gens``/workers, an
             unreachable Dask scheduler.
@@ -210,6 +233,7 @@ def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None
                                   or more_gens < 1):
         raise OptimizeError(f"gens: expected an integer >= 1, got {more_gens!r}")
     state, algorithm, done = _load(folder)
+    _state_telemetry(state, folder)
     target = state["target_generations"] if more_gens is None else done + more_gens
     target = max(target, done)
     state["target_generations"] = target
@@ -234,6 +258,25 @@ def _start(problem: LandingProblem) -> None:
         raise OptimizeError(f"dask {problem.dask}: cannot start or connect: {msg}") from None
 
 
+def _state_telemetry(state: dict[str, Any], folder: Path) -> str:
+    """The run's telemetry setting (default ``"pareto"``: state files from before it)."""
+    from .runs import DEFAULT_TELEMETRY, check_telemetry
+
+    state.setdefault("telemetry", DEFAULT_TELEMETRY)
+    try:
+        return check_telemetry(state["telemetry"])
+    except ValueError as exc:
+        raise OptimizeError(f"{folder / STATE}: {exc}") from None
+
+
+def _writer_workers(problem: LandingProblem) -> int:
+    """Local processes writing run folders: the pool's size, or every core for a remote Dask
+    scheduler (the folders are written on this machine)."""
+    if problem.dask in (None, "local"):
+        return problem.workers
+    return os.cpu_count() or 1
+
+
 def _workers(workers: int | None) -> int:
     n = (os.cpu_count() or 1) if workers is None else workers
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
@@ -251,8 +294,40 @@ def _versions() -> dict[str, str]:
 
 def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[str, Any],
            target: int, progress: bool) -> OptimizeResult:
-    """Step ``algorithm`` to ``target`` generations, recording each one; then the Pareto set."""
+    """Step ``algorithm`` to ``target`` generations, recording each one; then the Pareto set
+    and (telemetry ``pareto``/``all``) its run folders."""
+    from .runs import EVALS_DIR, Writer, WriteReport
+
+    mode = _state_telemetry(state, folder)
+    eval_runs = WriteReport(root=folder / EVALS_DIR) if mode == "all" else None
+    with Writer(problem.scenarios, _writer_workers(problem)) as writer:
+        done = _generations(algorithm, problem, folder, state, target, progress, writer,
+                            eval_runs)
+        history = read_history(folder / HISTORY)
+        front = pareto_front(history)
+        _write_csv_atomic(front, folder / PARETO)
+        state["finished"] = done >= target
+        state["pareto_size"] = len(front)
+        write_json(state, folder / STATE)
+        pareto_runs = None
+        if mode != "none":
+            from .runs import write_pareto_runs
+
+            pareto_runs = write_pareto_runs(folder, history, problem.scenarios,
+                                            progress=progress, writer=writer)
+    return OptimizeResult(out=folder, generations=done, n_eval=state["n_eval"], pareto=front,
+                          history=folder / HISTORY, pareto_runs=pareto_runs,
+                          eval_runs=eval_runs)
+
+
+def _generations(algorithm: NSGA2, problem: LandingProblem, folder: Path,
+                 state: dict[str, Any], target: int, progress: bool, writer: Any,
+                 eval_runs: Any) -> int:
+    """The generation loop: step, (telemetry ``all``) write the evaluations' run folders,
+    append the history, checkpoint. Returns the generations done."""
     from tqdm import tqdm
+
+    from .runs import eval_jobs
 
     done = state["generations_done"]
     state["backend"] = {"dask": problem.dask, "workers": problem.workers}
@@ -267,6 +342,9 @@ def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[
                 algorithm.next()
                 done = algorithm.n_iter - 1  # pymoo counts the generation to come
                 evals = problem.take_evaluations()
+                if eval_runs is not None:  # before the history: a resume re-flies the rest
+                    writer.write(eval_jobs(folder, state["n_eval"], [e.x for e in evals]),
+                                 eval_runs)
                 rows = history_frame(done, state["n_eval"], evals)
                 _append_csv(rows, folder / HISTORY)
                 state["n_eval"] += len(evals)
@@ -279,14 +357,7 @@ def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[
                 bar.update(1)
     finally:
         bar.close()
-    history = read_history(folder / HISTORY)
-    front = pareto_front(history)
-    _write_csv_atomic(front, folder / PARETO)
-    state["finished"] = done >= target
-    state["pareto_size"] = len(front)
-    write_json(state, folder / STATE)
-    return OptimizeResult(out=folder, generations=done, n_eval=state["n_eval"], pareto=front,
-                          history=folder / HISTORY)
+    return done
 
 
 class _Stats:
