@@ -162,6 +162,26 @@ def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: i
 
 
 @kernel
+def _segment(xa: float, ya: float, xb: float, yb: float) -> tuple[float, float]:
+    """skfuzzy's centroid terms of one segment: (moment · area, area), (0, 0) if skipped."""
+    if (ya == yb and yb == 0.0) or xa == xb:
+        return 0.0, 0.0
+    if ya == yb:
+        moment = 0.5 * (xa + xb)
+        area = (xb - xa) * ya
+    elif ya == 0.0 and yb != 0.0:
+        moment = 2.0 / 3.0 * (xb - xa) + xa
+        area = 0.5 * (xb - xa) * yb
+    elif yb == 0.0 and ya != 0.0:
+        moment = 1.0 / 3.0 * (xb - xa) + xa
+        area = 0.5 * (xb - xa) * ya
+    else:
+        moment = (2.0 / 3.0 * (xb - xa) * (yb + 0.5 * ya)) / (ya + yb) + xa
+        area = 0.5 * (xb - xa) * (ya + yb)
+    return moment * area, area
+
+
+@kernel
 def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
               uo: np.ndarray, mfo: np.ndarray, peak: np.ndarray, rules: np.ndarray,
               rows: np.ndarray, x1: np.ndarray, x2: np.ndarray, out: np.ndarray,
@@ -170,19 +190,16 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
     n_in = mf1.shape[1]
     n_out = mfo.shape[1]
     P = uo.shape[1]
-    ncm = (work.shape[0] - 2 * n_in - n_out - 3 * P) // 3  # most crossings there can be
+    ncm = work.shape[0] - 2 * n_in - n_out - P  # most crossings there can be
     mu1 = work[0:n_in]
     mu2 = work[n_in:2 * n_in]
     cut = work[2 * n_in:2 * n_in + n_out]
     base = 2 * n_in + n_out
     cross = work[base:base + ncm]
-    merged = work[base + ncm:base + 2 * ncm + P]
-    agg = work[base + 2 * ncm + P:base + 3 * ncm + 2 * P]
-    gagg = work[base + 3 * ncm + 2 * P:base + 3 * ncm + 3 * P]
+    gagg = work[base + ncm:base + ncm + P]
     order = iwork[0:n_out]
     has = iwork[n_out:2 * n_out]
     cidx = iwork[2 * n_out:2 * n_out + ncm]
-    grid = iwork[2 * n_out + ncm:2 * n_out + 2 * ncm + P]
     for e in range(n_eval):
         r = rows[e]  # the sets (parameter row) this evaluation uses
         a, b = x1[e], x2[e]
@@ -250,10 +267,20 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                 gagg[k] = gagg[k] if gagg[k] >= t else t
         # 4c. union with the grid (sorted, duplicates dropped, as np.union1d); at a crossing
         # point the aggregate is evaluated on numpy's interpolants of every set that can win
-        nm = 0
+        # 5. and skfuzzy's piecewise-linear centroid over that union, in one streaming pass:
+        # a point is *pending* until the next distinct one arrives (a grid point equal to it
+        # may still replace its value), then its segment from the previous point is summed in
+        # the order skfuzzy sums them
         g = 0
         c = 0
         total = 0.0
+        sma = 0.0
+        sa = 0.0
+        npts = 0  # points seen so far (the pending one included)
+        px = 0.0  # previous (finalised) point
+        py = 0.0
+        qx = 0.0  # pending point
+        qy = 0.0
         while g < P or c < nc:
             if c >= nc or (g < P and uo[r, g] <= cross[c]):
                 v = uo[r, g]
@@ -268,7 +295,7 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                 if not (uo[r, jj] <= v < uo[r, jj + 1]):  # rounding moved it: search again
                     jj = _search(uo, r, v)
                 val = 0.0
-                if nm > 0 and merged[nm - 1] == v:
+                if npts > 0 and qx == v:
                     continue
                 for q in range(no):
                     m = order[q]
@@ -289,42 +316,28 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                         if math.isnan(mv):
                             mv = _interp_at(uo, mfo, r, m, v, jj)
                     val = max(val, min(cut[m], mv))
-            if nm > 0 and merged[nm - 1] == v:  # a grid point equal to a crossing: one point
+            if npts > 0 and qx == v:  # a grid point equal to a crossing: one point
                 if gi >= 0:
-                    total += val - agg[nm - 1]
-                    agg[nm - 1] = val
+                    total += val - qy
+                    qy = val
                 continue
-            merged[nm] = v
-            grid[nm] = gi
-            agg[nm] = val
+            if npts > 1:  # finalise the pending point: its segment from the previous one
+                dm, da = _segment(px, py, qx, qy)
+                sma += dm
+                sa += da
+            px = qx
+            py = qy
+            qx = v
+            qy = val
             total += val
-            nm += 1
+            npts += 1
+        if npts > 1:
+            dm, da = _segment(px, py, qx, qy)
+            sma += dm
+            sa += da
         if total == 0.0:
             out[e] = 0.0
             continue
-        # 5. skfuzzy's piecewise-linear centroid
-        sma = 0.0
-        sa = 0.0
-        for p in range(1, nm):
-            xa = merged[p - 1]
-            xb = merged[p]
-            ya = agg[p - 1]
-            yb = agg[p]
-            if not ((ya == yb and yb == 0.0) or xa == xb):
-                if ya == yb:
-                    moment = 0.5 * (xa + xb)
-                    area = (xb - xa) * ya
-                elif ya == 0.0 and yb != 0.0:
-                    moment = 2.0 / 3.0 * (xb - xa) + xa
-                    area = 0.5 * (xb - xa) * yb
-                elif yb == 0.0 and ya != 0.0:
-                    moment = 1.0 / 3.0 * (xb - xa) + xa
-                    area = 0.5 * (xb - xa) * ya
-                else:
-                    moment = (2.0 / 3.0 * (xb - xa) * (yb + 0.5 * ya)) / (ya + yb) + xa
-                    area = 0.5 * (xb - xa) * (ya + yb)
-                sma += moment * area
-                sa += area
         out[e] = sma / max(sa, _EPS)
 
 
@@ -338,8 +351,8 @@ class _Prepared:
         _peaks(s.mfo, self.peak)
         n_in = s.mf1.shape[1]
         ncm = 2 * n_out if np.all(self.peak >= 0) else n_out * (P - 1)
-        self.work = np.empty(2 * n_in + n_out + 3 * ncm + 3 * P)
-        self.iwork = np.empty(2 * n_out + 2 * ncm + P, dtype=np.int64)
+        self.work = np.empty(2 * n_in + n_out + ncm + P)
+        self.iwork = np.empty(2 * n_out + ncm, dtype=np.int64)
         self.identity = np.arange(n, dtype=np.int64)
         self.args = (s.u1, s.mf1, s.u2, s.mf2, s.uo, s.mfo, self.peak,
                      s.fis.rules)
