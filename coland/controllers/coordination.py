@@ -17,6 +17,12 @@ h_ref = r_i, ḣ_ref = v_i, γ_ref = asin(v_i / V_ref).
   nobody). ``v_i`` is that rate.
 * **Leader–follower** followers (eq. 12): r̈_i = λ1 (r_L − r_i − d_i) + λ2 (v_L − v_i), with the
   paper's d_i = −``offset_m``: an agent's ``offset_m`` is how far above the leader it flies.
+  Written as r̈_i = λ2 (v_L + Δv − v_i) with Δv = (λ1/λ2) e, e = r_L + d_i − r_i, it is eq. 12
+  exactly while the closing speed Δv is within braking reach, |Δv| ≤ √(2 a_b |e|),
+  a_b = :data:`BRAKE_SHARE` · max_accel; beyond it Δv is held to that reach. Our choice (the
+  paper's laws have no bounds): with the bounds below, plain eq. 12 winds up — a 50 m gap is
+  closed at the climb limit, braking starts at e = (λ2/λ1)·Δv ≈ 5 m where ~15 m are needed,
+  and the reference overshoots its slot by ~20 % (Table 2 allows 10 %).
 
 Every reference is bounded: vertical speed within [−max_sink, max_climb], acceleration within
 ±max_accel, and — the **flare** — near the ground the sink may not exceed the flare envelope
@@ -42,6 +48,11 @@ from .trim_schedule import TrimSchedule, lookup
 
 CONSENSUS = 0
 LEADER_FOLLOWER = 1
+
+BRAKE_SHARE = 0.5
+"""Share of the acceleration bound a leader–follower reference keeps for braking onto its slot:
+its closing speed is at most √(2 · BRAKE_SHARE · max_accel · |e|) (the other half is left for
+the leader's own manoeuvres)."""
 
 
 @dataclass(frozen=True)
@@ -96,7 +107,13 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
         elif mode == LEADER_FOLLOWER:
-            acc = lam1 * (rL + d[i] - r[i]) + lam2 * (vL - v[i])
+            e = rL + d[i] - r[i]
+            if lam2 > 0.0:  # eq. 12 as λ2 (v_L + Δv − v_i), Δv = (λ1/λ2) e within braking reach
+                dv = lam1 / lam2 * e
+                reach = math.sqrt(BRAKE_SHARE * 2.0 * max_acc * abs(e))
+                acc = lam2 * (vL + min(max(dv, -reach), reach) - v[i])
+            else:
+                acc = lam1 * e + lam2 * (vL - v[i])
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
         else:  # consensus: first order on the reference altitude (eq. 11)
