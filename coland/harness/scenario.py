@@ -202,7 +202,8 @@ class CoordinationConfig:
     follower hears the agent before it, the leader first), ``ring`` (each follower hears its
     two neighbours in a ring through the leader), or ``custom`` with ``adjacency`` (n × n,
     a_ij ≥ 0: agent i hears agent j; the leader's row is ignored). Every follower must have a
-    path to the leader.
+    path to the leader. ``gamma_lead_s``: how far the flight-path reference leads the
+    reference's vertical speed (γ_ref = asin((ḣ_ref + τ ḧ_ref)/V); 0 = no lead).
     """
 
     mode: str = field(default="none", metadata={"choices": MODES})
@@ -220,6 +221,7 @@ class CoordinationConfig:
     flare_height_m: float = _f(25.0, lo=0.0, hi=500.0, lo_open=True)
     touchdown_sink_mps: float = _f(0.3, lo=0.0, hi=10.0, lo_open=True)
     gear_height_m: float = _f(0.32, lo=0.0, hi=10.0)
+    gamma_lead_s: float = _f(1.0, lo=0.0, hi=10.0)
 
 
 @dataclass(frozen=True)

@@ -60,7 +60,8 @@ def _reference(sc: Scenario) -> GlideSlope | Coordinator:
         gamma_deg=sc.glide.gamma_deg, speed_mps=sc.glide.speed_mps,
         max_sink_mps=c.max_sink_mps, max_climb_mps=c.max_climb_mps,
         max_accel_mps2=c.max_accel_mps2, flare_height_m=c.flare_height_m,
-        touchdown_sink_mps=c.touchdown_sink_mps, gear_height_m=c.gear_height_m)
+        touchdown_sink_mps=c.touchdown_sink_mps, gear_height_m=c.gear_height_m,
+        gamma_lead_s=c.gamma_lead_s)
     ob = sc.obstacle
     obstacle = None if ob is None else (ob.x_m, ob.top_m, ob.length_m)
     return Coordinator(params, sc.dt_s * sc.controller.rate_divisor, obstacle)
