@@ -172,7 +172,8 @@ def test_cli_choose_flies_writes_params_and_figure(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(dec, "check_candidate", check)
     d = _folder(tmp_path)
     out_file = tmp_path / "chosen.json"
-    code, out, err = _entry(["pareto", str(d), "--choose", "--out", str(out_file)], capsys)
+    code, out, err = _entry(["pareto", str(d), "--choose", "--out", str(out_file),
+                             "--no-runs"], capsys)  # run folders: test_runs.py
     assert code == 0, err
     assert (d / "pareto.png").stat().st_size > 0
     assert "checked eval 1: oscillates" in out
@@ -193,7 +194,7 @@ def test_cli_choose_flies_writes_params_and_figure(tmp_path, capsys, monkeypatch
 
 def test_cli_without_choose_prints_front_and_draws(tmp_path, capsys):
     d = _folder(tmp_path)
-    code, out, err = _entry(["pareto", str(d)], capsys)
+    code, out, err = _entry(["pareto", str(d), "--no-runs"], capsys)
     assert code == 0, err
     assert "front of 4" in out and (d / "pareto.png").is_file()
     assert not (d / "chosen_params.json").exists()

@@ -299,7 +299,8 @@ def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[
     from .runs import EVALS_DIR, Writer, WriteReport
 
     mode = _state_telemetry(state, folder)
-    eval_runs = WriteReport(root=folder / EVALS_DIR) if mode == "all" else None
+    eval_runs = (WriteReport(root=folder / EVALS_DIR, noun="evaluation(s) this call")
+                 if mode == "all" else None)
     with Writer(problem.scenarios, _writer_workers(problem)) as writer:
         done = _generations(algorithm, problem, folder, state, target, progress, writer,
                             eval_runs)
@@ -343,8 +344,9 @@ def _generations(algorithm: NSGA2, problem: LandingProblem, folder: Path,
                 done = algorithm.n_iter - 1  # pymoo counts the generation to come
                 evals = problem.take_evaluations()
                 if eval_runs is not None:  # before the history: a resume re-flies the rest
-                    writer.write(eval_jobs(folder, state["n_eval"], [e.x for e in evals]),
-                                 eval_runs)
+                    jobs = eval_jobs(folder, state["n_eval"], [e.x for e in evals])
+                    eval_runs.members.extend(j.eval for j in jobs)
+                    writer.write(jobs, eval_runs)
                 rows = history_frame(done, state["n_eval"], evals)
                 _append_csv(rows, folder / HISTORY)
                 state["n_eval"] += len(evals)
