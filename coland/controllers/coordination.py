@@ -91,8 +91,8 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
                 h0L: float, x0L: float, dt: float, lo: np.ndarray, step: np.ndarray,
                 count: np.ndarray, elev: np.ndarray, alpha: np.ndarray) -> None:
     """One step of every agent's reference; fills R. ``p`` = [k, λ1, λ2, k_o, ρ_a, tan γ,
-    V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead]; ``ob`` = [present, x_o,
-    z_o, half length]."""
+    V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead];
+    ``ob`` = [present, x_o, z_o, half length]."""
     n = X.shape[0]
     k_c, lam1, lam2, k_o, rho_a, tan_g, v_ref = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     max_sink, max_climb, max_acc, tau, h_c, gear, sink_g, h_flare, lead = (
