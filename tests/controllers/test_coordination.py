@@ -95,3 +95,24 @@ def test_bad_coordination_is_a_clear_configuration_error(coordination, message):
     sc = load_scenario("scenario1")
     with pytest.raises(ScenarioError, match=message):
         sc.replace(coordination=coordination)
+
+
+def _join_lag(sc) -> tuple[float, float]:
+    """Max |ḣ − ḣ_ref| and |h − h_ref| over the first 40 s (the consensus join)."""
+    df = run_scenario(sc, write=False, duration_s=40.0).telemetry
+    return (float((df["hdot_mps"] - df["hdot_ref_mps"]).abs().max()),
+            float((df["h_m"] - df["h_ref_m"]).abs().max()))
+
+
+def test_path_lead_shortens_the_lag_behind_a_manoeuvring_reference():
+    sc = load_scenario("scenario1")
+    lead = sc.coordination.gamma_lead_s
+    assert lead > 0.0, "the shipped scenario leads its path reference"
+    no_lead = sc.replace(coordination=dataclasses.replace(sc.coordination, gamma_lead_s=0.0))
+    hd0, h0 = _join_lag(no_lead)
+    hd1, h1 = _join_lag(sc)
+    # without the lead, ḣ lags a reference accelerating at 1 m/s² by ≈ τ_path · 1 m/s² with
+    # τ_path ≈ 0.9 s; a lead of about τ_path removes a first-order lag's share of it
+    assert hd0 > 0.6, f"the unled join lags by the path lag: {hd0:.2f} m/s"
+    assert hd1 <= 0.75 * hd0, f"the lead cuts the ḣ lag: {hd0:.2f} → {hd1:.2f} m/s"
+    assert h1 <= 0.8 * h0, f"and the altitude lag: {h0:.2f} → {h1:.2f} m"
