@@ -1,10 +1,13 @@
 """Regenerate the README's results: figures of both scenarios and the metrics tables.
 
-    python docs/make_readme_results.py [--runs runs/readme]
+    python docs/make_readme_results.py [--runs runs/readme] [--optimization DIR]
 
-Flies scenario1 and scenario2 with the shipped fuzzy allocator and with the PID baseline, copies
-each fuzzy run's figures to docs/figures/, and prints the Markdown tables the README shows
-(per-agent metrics of both scenarios, and `coland compare` of fuzzy vs baseline).
+Flies scenario1 and scenario2 with the default controller (the fuzzy allocator on the shipped
+tuned vector), with the hand-tuned vector it replaced and with the PID baseline; copies the
+tuned runs' figures to docs/figures/, and prints the Markdown tables the README shows
+(per-agent metrics of both scenarios, and `coland compare` of the three controllers). With
+``--optimization DIR`` (the folder of the `coland optimize` run that produced the tuned vector)
+it also copies that run's Pareto-front figure (`coland pareto DIR` draws it).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import argparse
 import shutil
 from pathlib import Path
 
+from coland.controllers.fuzzy import spec
 from coland.harness.compare import format_table, summarize
 from coland.harness.run import run_scenario
 
@@ -47,23 +51,33 @@ def agent_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
+CONTROLLERS = (("tuned", "fuzzy", None), ("hand-tuned", "fuzzy", spec.HAND_TUNED),
+               ("pid", "pid", None))
+"""(run-folder suffix, longitudinal controller, fuzzy parameter vector or the default)."""
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=Path, default=Path("runs/readme"))
+    ap.add_argument("--optimization", type=Path, default=None,
+                    help="coland optimize folder whose pareto.png to copy")
     args = ap.parse_args()
     if args.runs.exists():
         shutil.rmtree(args.runs)
     rows = []
     for name in ("scenario1", "scenario2"):
-        for ctl in ("fuzzy", "pid"):
-            res = run_scenario(name, out=args.runs / f"{name}-{ctl}", controller=ctl)
+        for label, ctl, params in CONTROLLERS:
+            res = run_scenario(name, out=args.runs / f"{name}-{label}", controller=ctl,
+                               params=params)
             rows.append(summarize(res.run_dir))
-            if ctl == "fuzzy":
+            if label == "tuned":
                 for png in sorted((res.run_dir / "figures").glob("*.png")):
                     shutil.copy(png, HERE / "figures" / f"{name}_{png.name}")
-                print(f"### {name} (fuzzy allocator)\n\n{agent_table(res.metrics)}\n")
-    print("### fuzzy vs PID baseline (`coland compare`)\n")
+                print(f"### {name} (fuzzy allocator, tuned)\n\n{agent_table(res.metrics)}\n")
+    print("### tuned vs hand-tuned vs PID baseline (`coland compare`)\n")
     print(format_table(rows, markdown=True))
+    if args.optimization is not None:
+        shutil.copy(args.optimization / "pareto.png", HERE / "figures" / "pareto.png")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,10 @@
 """Compare runs: one row of headline metrics per run folder, from its metrics.json and manifest.
 
 Columns: the run, its longitudinal controller, whether all agents landed, fleet J1 and J2
-(deg²·s), the largest |δe| and |δT| over agents (deg), the largest load factor (g) and the
-touchdown spread (s). ``format_table`` prints plain text or a Markdown table (for the README).
+(deg²·s), the largest |δe| and |δT| over agents (deg), the largest load factor (g), the
+touchdown spread (s), the largest touchdown sink rate (m/s), and the worst consensus step
+response over agents: overshoot (%) and rise time (s) (Table 2's PO and TR; "-" without a
+step). ``format_table`` prints plain text or a Markdown table (for the README).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ COLUMNS = (
     ("max_abs_elevator_deg", "max abs δe [deg]", ".3f"),
     ("max_abs_tvc_deg", "max abs δT [deg]", ".3f"),
     ("max_load_factor_g", "max n [g]", ".3f"), ("touchdown_spread_s", "spread [s]", ".2f"),
+    ("touchdown_sink_rate_mps", "max sink [m/s]", ".2f"), ("overshoot_pct", "max PO [%]", ".1f"),
+    ("rise_time_s", "max TR [s]", ".1f"),
 )
 
 
@@ -52,7 +56,9 @@ def summarize(run_dir: Path) -> dict[str, Any]:
             "max_abs_elevator_deg": top("max_abs_elevator_deg"),
             "max_abs_tvc_deg": top("max_abs_tvc_deg"),
             "max_load_factor_g": top("max_load_factor_g"),
-            "touchdown_spread_s": f["touchdown_spread_s"]}
+            "touchdown_spread_s": f["touchdown_spread_s"],
+            "touchdown_sink_rate_mps": top("touchdown_sink_rate_mps"),
+            "overshoot_pct": top("overshoot_pct"), "rise_time_s": top("rise_time_s")}
 
 
 def _cell(v: Any, spec: str) -> str:
