@@ -14,11 +14,11 @@ from .cli import _Fail, _out_folder, main
 # (formats in coland/harness/fis_io.py and coland/harness/params.py, figures in plots.py)
 
 def _fis_params(path: Path | None) -> tuple[Any, str]:
-    """The 10-vector of ``--params`` (or the built-in defaults) and where it came from."""
+    """The 10-vector of ``--params`` (or the default controller's) and where it came from."""
     from .params import ParamsError, default_params, load_params
 
     if path is None:
-        return default_params(), "the built-in defaults (spec.DEFAULT)"
+        return default_params(), "the defaults (the shipped 'tuned' vector)"
     try:
         x, _ = load_params(path)
     except ParamsError as exc:
@@ -26,7 +26,8 @@ def _fis_params(path: Path | None) -> tuple[Any, str]:
     return x, str(path)
 
 
-_PARAMS_HELP = "Parameter file (JSON, format coland-fuzzy-params); default: the built-in defaults."
+_PARAMS_HELP = ("Parameter file (JSON, format coland-fuzzy-params) or a shipped name (tuned, "
+                "hand-tuned); default: tuned, the default controller.")
 
 
 @main.group("fis")

@@ -15,7 +15,12 @@ is free-form and optional. Floats are written with Python's shortest round-trip 
 save → load gives bit-identical values. The loader is strict: unknown or duplicated keys, a
 missing variable, a bool or string where a number belongs, NaN/Infinity (also as the
 non-standard JSON literals) and values outside the spec bounds are errors that name the file and
-the field. The default vector lives in :data:`spec.DEFAULT` only; there is no default file.
+the field.
+
+Shipped vectors have names that every ``--params`` accepts in place of a file (a file of that
+name in the working folder wins): ``tuned`` — the default controller, the NSGA-II result of
+:data:`spec.TUNED_FILE`, whose provenance says how it was produced — and ``hand-tuned``, the
+hand-tuned vector of :data:`spec.HAND_TUNED` it replaced.
 """
 
 from __future__ import annotations
@@ -40,9 +45,27 @@ class ParamsError(ValueError):
     """A parameter file or vector that cannot be used; the message names the file and field."""
 
 
+SHIPPED = ("tuned", "hand-tuned")
+"""Names of the shipped parameter vectors (see the module docstring)."""
+
+
 def default_params() -> np.ndarray:
-    """The hand-tuned default vector (a copy of :data:`spec.DEFAULT`), in spec order."""
+    """The default controller's vector (a copy of :data:`spec.DEFAULT`, the tuned one)."""
     return spec.DEFAULT.copy()
+
+
+def shipped_params(name: str) -> tuple[np.ndarray, dict[str, Any]]:
+    """A shipped vector and its provenance, by name (one of :data:`SHIPPED`).
+
+    Raises:
+        ParamsError: For a name that is not shipped.
+    """
+    if name == "tuned":
+        return load_params(spec.TUNED_FILE)
+    if name == "hand-tuned":
+        return spec.HAND_TUNED.copy(), {"source": "hand-guided search on scenario1 and "
+                                        "scenario2 (controllers/fuzzy/spec.py)"}
+    raise ParamsError(f"{name}: not a shipped parameter vector (shipped: {', '.join(SHIPPED)})")
 
 
 def params_document(x: np.ndarray, provenance: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -90,7 +113,7 @@ def save_params(path: str | Path, x: np.ndarray, provenance: dict[str, Any] | No
 
 
 def load_params(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
-    """Read a parameter file.
+    """Read a parameter file, or a shipped vector by name (:data:`SHIPPED`).
 
     Returns:
         The vector (10,) in spec order, and the provenance dict (empty when absent).
@@ -102,6 +125,10 @@ def load_params(path: str | Path) -> tuple[np.ndarray, dict[str, Any]]:
             name and names the field.
     """
     p = Path(path)
+    if str(path) in SHIPPED and not p.exists():
+        return shipped_params(str(path))
+    if not p.exists():
+        raise ParamsError(f"{p}: no such parameter file; shipped names: {', '.join(SHIPPED)}")
     text = read_user_file(p, "parameter file", "a JSON parameter file", ParamsError)
     try:
         doc = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)

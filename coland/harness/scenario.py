@@ -26,7 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..controllers.fuzzy.spec import VARIABLES
+from ..controllers.fuzzy.spec import DEFAULT, VARIABLES
 
 SHIPPED = ("scenario1", "scenario2")
 
@@ -127,8 +127,8 @@ def _fuzzy_params_class() -> type:
     ``controllers.fuzzy.spec.VARIABLES`` (the one place they are defined)."""
     return dataclasses.make_dataclass(
         "FuzzyParams",
-        [(v.name, float, field(default=v.default, metadata=_rng(v.lower, v.upper, doc=v.doc)))
-         for v in VARIABLES],
+        [(v.name, float, field(default=float(d), metadata=_rng(v.lower, v.upper, doc=v.doc)))
+         for v, d in zip(VARIABLES, DEFAULT, strict=True)],
         frozen=True)
 
 

@@ -173,3 +173,11 @@ def test_load_accepts_integers_and_missing_provenance(tmp_path: Path):
     x, prov = load_params(_write(tmp_path, json.dumps(doc)))
     assert x.tobytes() == FIXTURE.tobytes(), "an integer 3 reads as 3.0"
     assert prov == {}, "absent provenance reads as an empty dict"
+
+
+def test_a_file_of_a_shipped_name_wins_and_a_missing_one_lists_the_names(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    save_params(tmp_path / "tuned", FIXTURE)
+    assert load_params("tuned")[0].tobytes() == FIXTURE.tobytes(), "the user's file wins"
+    with pytest.raises(ParamsError, match=r"nosuch\.json: no such parameter file.*tuned"):
+        load_params("nosuch.json")

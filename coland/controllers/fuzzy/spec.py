@@ -26,7 +26,9 @@ ratio of the output. :data:`VARIABLES` names them with their bounds, in one plac
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -73,19 +75,20 @@ SYSTEMS = (TVC, ELEVATOR)
 
 @dataclass(frozen=True)
 class Variable:
-    """One decision variable: name, bounds and the hand-tuned default."""
+    """One decision variable: name, bounds and its hand-tuned value."""
 
     name: str
     lower: float
     upper: float
-    default: float
+    hand_tuned: float
     doc: str
 
 
 #: The 10 decision variables, in vector order, with their bounds (the one place they are set).
-#: The defaults were tuned by hand-guided search on the two shipped scenarios (with the pitch
-#: damper and coordination of those scenarios): every agent lands together (spread < 1 s) with
-#: a sink below 1 m/s, clears the obstacle, |δT| well inside ±15°.
+#: The hand-tuned values come from a hand-guided search on the two shipped scenarios (with the
+#: pitch damper and coordination of those scenarios): every agent lands together (spread < 1 s)
+#: with a sink below 1 m/s, clears the obstacle, |δT| well inside ±15°. The default controller
+#: is the NSGA-II-tuned vector of :data:`TUNED_FILE` (:data:`DEFAULT`).
 VARIABLES = (
     Variable("tvc_in1_span_mps", 0.5, 10.0, 5.0, "TVC FIS: span of ḣ deviation [m/s]"),
     Variable("tvc_in2_span_deg", 0.5, 10.0, 5.5, "TVC FIS: span of γ deviation [deg]"),
@@ -101,7 +104,11 @@ VARIABLES = (
 NAMES = tuple(v.name for v in VARIABLES)
 LOWER = np.array([v.lower for v in VARIABLES])
 UPPER = np.array([v.upper for v in VARIABLES])
-DEFAULT = np.array([v.default for v in VARIABLES])
+HAND_TUNED = np.array([v.hand_tuned for v in VARIABLES])
+
+TUNED_FILE = Path(__file__).resolve().parent / "params" / "tuned.json"
+"""The shipped tuned parameter file (``coland optimize`` + ``coland pareto --choose``; its
+``provenance`` holds the command, budget, seed, date and code version that produced it)."""
 
 
 def check_vector(x: np.ndarray) -> np.ndarray:
@@ -117,6 +124,20 @@ def check_vector(x: np.ndarray) -> np.ndarray:
         if np.any(col < v.lower) or np.any(col > v.upper):
             raise ValueError(f"{v.name}: must lie in [{v.lower}, {v.upper}] (got {col.tolist()})")
     return a
+
+
+def _shipped_vector(path: Path) -> np.ndarray:
+    """The vector of a shipped parameter file (the package's own file: a defect here is a
+    packaging error, not a user's; user files go through ``harness.params.load_params``)."""
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    values = doc["variables"]
+    if sorted(values) != sorted(NAMES):
+        raise RuntimeError(f"{path}: variables {sorted(values)} are not {sorted(NAMES)}")
+    return check_vector(np.array([float(values[n]) for n in NAMES]))[0]
+
+
+DEFAULT = _shipped_vector(TUNED_FILE)
+"""The default controller: the tuned vector of :data:`TUNED_FILE`, in vector order."""
 
 
 @dataclass(frozen=True)
