@@ -182,8 +182,12 @@ def test_cli_choose_flies_writes_params_and_figure(tmp_path, capsys, monkeypatch
     row = run.front.set_index("eval").loc[prov["eval"]]
     np.testing.assert_array_equal(x, row[list(opt.X_COLUMNS)].to_numpy(float))
     assert prov["eval"] != 1 and prov["method"] == "lowest-cost" and prov["seed"] == 7
-    assert prov["optimisation_folder"] == str(d.resolve()) and prov["generations"] == 2
+    assert prov["optimisation_folder"] == d.name, "the folder's name, not a path of this machine"
+    assert prov["generations"] == 2 and prov["budget"]["generations"] == 2
+    assert prov["budget"]["n_evaluations"] == len(run.history) and prov["code"]
     assert "coland pareto" in prov["command"] and prov["date_utc"]
+    assert prov["optimize_command"].startswith("coland optimize --scenario")
+    assert "--seed 7" in prov["optimize_command"]
     # the file flies: coland run --params (short run, no figures)
     res = subprocess.run([str(COLAND), "run", "scenario1", "--params", str(out_file),
                           "--duration", "2", "--no-figures", "--out", str(tmp_path / "r")],

@@ -463,14 +463,30 @@ def choose(run: OptimisationRun, method: str = "lowest-cost",
 def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[str, Any]:
     """The provenance block of the chosen parameter file."""
     row = decision.row
+    settings = dict(run.state["settings"]) if isinstance(run.state.get("settings"), dict) \
+        else {}
+    if run.state.get("seed") is not None:
+        settings.setdefault("seed", run.state["seed"])
+    names = [s.get("name") for s in run.state.get("scenarios", []) if isinstance(s, dict)]
+    wall = pd.to_numeric(run.history.get("wall_s"), errors="coerce") \
+        if "wall_s" in run.history else pd.Series(dtype=float)
     return {
         "command": command,
-        "optimisation_folder": str(run.folder.resolve()),
+        "optimize_command": " ".join(
+            ["coland optimize"] + [f"--scenario {n}" for n in names]
+            + [f"--{k} {settings[v]}" for k, v in (("pop", "pop_size"), ("gens", "n_gen"),
+                                                  ("seed", "seed")) if v in settings]),
+        "optimisation_folder": run.folder.name,  # a name, never a path of this machine
+        "budget": {"pop_size": settings.get("pop_size"), "generations": run.generations,
+                   "planned_generations": settings.get("n_gen"),
+                   "n_evaluations": len(run.history),
+                   "evaluation_cpu_h": round(float(wall.sum()) / 3600.0, 3),
+                   "started_utc": run.state.get("created_utc")},
+        "code": _code_version(),
         "generations": run.generations,
         "n_evaluations": len(run.history),
         "seed": run.state.get("seed"),
-        "scenarios": [s.get("name") for s in run.state.get("scenarios", [])
-                      if isinstance(s, dict)],
+        "scenarios": names,
         "method": decision.method,
         "weights": list(decision.weights),
         "rule": ("lowest J1+J2 (in the method's order) whose flights land without oscillation "
@@ -488,6 +504,20 @@ def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[s
         "coland_version": __version__,
         "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+
+
+def _code_version() -> str:
+    """coland's version, with the git commit of its source tree when it is a checkout."""
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty",
+                              "--abbrev=12"], capture_output=True, text=True, timeout=10,
+                             check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        out = ""
+    return f"coland {__version__}" + (f" (git {out})" if out else "")
 
 
 def write_choice(path: str | Path, run: OptimisationRun, decision: Decision,
