@@ -116,3 +116,16 @@ def test_path_lead_shortens_the_lag_behind_a_manoeuvring_reference():
     assert hd0 > 0.6, f"the unled join lags by the path lag: {hd0:.2f} m/s"
     assert hd1 <= 0.75 * hd0, f"the lead cuts the ḣ lag: {hd0:.2f} → {hd1:.2f} m/s"
     assert h1 <= 0.8 * h0, f"and the altitude lag: {h0:.2f} → {h1:.2f} m"
+
+
+def test_leader_follower_join_meets_table2_step_rows_without_the_obstacle():
+    # the obstacle passage is a second excitation; the join alone is the step response
+    sc = load_scenario("scenario2").replace(obstacle=None)
+    m = run_scenario(sc, write=False).metrics
+    followers = [a for a in m["agents"].values() if a["overshoot_pct"] is not None]
+    assert len(followers) == 2, "A2 and A3 join the leader"
+    for a in followers:
+        # plain eq. 12 under the ±1 m/s² bound overshot the 50 m join by ~20 %
+        assert a["overshoot_pct"] <= 10.0, "Table 2: PO <= 10 %"
+        assert a["steady_state_error"] <= 0.02, "Table 2: SSE <= 0.02"
+        assert a["rise_time_s"] <= 30.0, "Table 2: TR <= 30 s"
