@@ -7,7 +7,7 @@ generation  = ``LandingProblem([scenario1], workers=w).evaluate_rows(X)`` of the
               warm (second call, what every later generation costs). Speedup = warm(1) / warm(w).
               Goal: speedup >= 1.9 on 2 cores.
 evaluation  = ``problem.evaluate_one(spec.DEFAULT, [scenario])`` in this process with a warm FDM
-              cache: the full scenario flown to touchdown by the hand-tuned vector (median of
+              cache: the full scenario flown to touchdown by the default controller (median of
               ``--repeat``). Random vectors often end early (crash, divergence), so a random
               generation is cheaper per evaluation than a converged one; the projection uses
               the larger of the two per-evaluation times.

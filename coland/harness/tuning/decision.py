@@ -40,7 +40,7 @@ excursion are not counted. The agent **oscillates** when either signal has more 
 then pitch-down), two are a full period (+, −, +), i.e. an oscillation. Bands: q 0.5 deg/s,
 ḣ − ḣ_ref 0.05 m/s (10 % of Table 2's 0.5 m/s ḣ bound). The simulation has no turbulence or
 sensor noise, so the bands only have to exclude the numerical ripple of the fuzzy surface and
-the 20 Hz telemetry. On a probe of the hand-tuned default and 15 random vectors (the tests'
+the 20 Hz telemetry. On a probe of the hand-tuned vector and 15 random vectors (the tests'
 scenario1 from 30–40 m) the default and 13 random vectors had 0–1 reversals in every window,
 two had 3 and 10 on q (flagged); two more whose q reversed 3–5 times in A2's initial transient
 (it starts at 30 m) are not flagged, because that is more than 20 s before touchdown, which
