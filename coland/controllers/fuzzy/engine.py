@@ -162,10 +162,15 @@ def _crossings(xo: np.ndarray, mf: np.ndarray, r: int, m: int, y: float, peak: i
 
 
 @kernel
+def _skipped(xa: float, ya: float, xb: float, yb: float) -> bool:
+    """skfuzzy's centroid skips a segment of zero height at both ends or of zero width."""
+    return (ya == yb and yb == 0.0) or xa == xb
+
+
+@kernel
 def _segment(xa: float, ya: float, xb: float, yb: float) -> tuple[float, float]:
-    """skfuzzy's centroid terms of one segment: (moment · area, area), (0, 0) if skipped."""
-    if (ya == yb and yb == 0.0) or xa == xb:
-        return 0.0, 0.0
+    """skfuzzy's centroid terms (moment · area, area) of a segment it does not skip
+    (:func:`_skipped`)."""
     if ya == yb:
         moment = 0.5 * (xa + xb)
         area = (xb - xa) * ya
@@ -321,8 +326,8 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
                     total += val - qy
                     qy = val
                 continue
-            if npts > 1:  # finalise the pending point: its segment from the previous one
-                dm, da = _segment(px, py, qx, qy)
+            if npts > 1 and not _skipped(px, py, qx, qy):  # finalise the pending point:
+                dm, da = _segment(px, py, qx, qy)  # its segment from the previous one
                 sma += dm
                 sa += da
             px = qx
@@ -331,7 +336,7 @@ def _evaluate(u1: np.ndarray, mf1: np.ndarray, u2: np.ndarray, mf2: np.ndarray,
             qy = val
             total += val
             npts += 1
-        if npts > 1:
+        if npts > 1 and not _skipped(px, py, qx, qy):
             dm, da = _segment(px, py, qx, qy)
             sma += dm
             sa += da
