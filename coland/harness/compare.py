@@ -4,7 +4,10 @@ Columns: the run, its longitudinal controller, whether all agents landed, fleet 
 (deg²·s), the largest |δe| and |δT| over agents (deg), the largest load factor (g), the
 touchdown spread (s), the largest touchdown sink rate (m/s), and the worst consensus step
 response over agents: overshoot (%) and rise time (s) (Table 2's PO and TR; "-" without a
-step). ``format_table`` prints plain text or a Markdown table (for the README).
+step), and the run against the paper's Table 2 as the optimiser judges it
+(:func:`coland.harness.tuning.constraints.assess` on the run's telemetry and metrics): ``ok``,
+the violated rows, or why the flight failed. ``format_table`` prints plain text or a Markdown
+table (for the README).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ COLUMNS = (
     ("max_abs_tvc_deg", "max abs δT [deg]", ".3f"),
     ("max_load_factor_g", "max n [g]", ".3f"), ("touchdown_spread_s", "spread [s]", ".2f"),
     ("touchdown_sink_rate_mps", "max sink [m/s]", ".2f"), ("overshoot_pct", "max PO [%]", ".1f"),
-    ("rise_time_s", "max TR [s]", ".1f"),
+    ("rise_time_s", "max TR [s]", ".1f"), ("table2", "Table 2", "s"),
 )
 
 
@@ -50,6 +53,7 @@ def summarize(run_dir: Path) -> dict[str, Any]:
 
     f = m["fleet"]
     return {"run": run_dir.name,
+            "table2": _table2(run_dir, m),
             "controller": man.get("scenario", {}).get("controller", {}).get("longitudinal", "?"),
             "landed_all": "yes" if f["landed_all"] else "no",
             "J1_total": f["J1_total"], "J2_total": f["J2_total"],
@@ -59,6 +63,19 @@ def summarize(run_dir: Path) -> dict[str, Any]:
             "touchdown_spread_s": f["touchdown_spread_s"],
             "touchdown_sink_rate_mps": top("touchdown_sink_rate_mps"),
             "overshoot_pct": top("overshoot_pct"), "rise_time_s": top("rise_time_s")}
+
+
+def _table2(run_dir: Path, metrics: dict[str, Any]) -> str:
+    """``ok``, ``violated: <rows>`` or the failure, from the run's telemetry and metrics."""
+    from .telemetry import TelemetryError, read_telemetry
+    from .tuning.constraints import assess
+
+    try:
+        df = read_telemetry(run_dir / "telemetry.csv")
+    except (OSError, TelemetryError) as exc:
+        raise CompareError(f"{run_dir / 'telemetry.csv'}: cannot be read: {exc}") from None
+    a = assess([(run_dir.name, df, metrics)])
+    return "ok" if a.feasible else a.reason
 
 
 def _cell(v: Any, spec: str) -> str:
