@@ -18,7 +18,7 @@ def _fis_params(path: Path | None) -> tuple[Any, str]:
     from .params import ParamsError, default_params, load_params
 
     if path is None:
-        return default_params(), "the defaults (the shipped 'tuned' vector)"
+        return default_params(), "the defaults (the hand-tuned vector)"
     try:
         x, _ = load_params(path)
     except ParamsError as exc:
@@ -26,8 +26,8 @@ def _fis_params(path: Path | None) -> tuple[Any, str]:
     return x, str(path)
 
 
-_PARAMS_HELP = ("Parameter file (JSON, format coland-fuzzy-params) or a shipped name (tuned, "
-                "hand-tuned); default: tuned, the default controller.")
+_PARAMS_HELP = ("Parameter file (JSON, format coland-fuzzy-params) or a shipped name "
+                "(hand-tuned, tuned); default: hand-tuned, the default controller.")
 
 
 @main.group("fis")

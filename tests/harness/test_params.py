@@ -175,6 +175,20 @@ def test_load_accepts_integers_and_missing_provenance(tmp_path: Path):
     assert prov == {}, "absent provenance reads as an empty dict"
 
 
+def test_shipped_vectors_the_hand_tuned_default_and_the_tuned_file_with_its_provenance():
+    hand, _ = load_params("hand-tuned")
+    assert hand.tobytes() == spec.HAND_TUNED.tobytes() == spec.DEFAULT.tobytes(), \
+        "the default controller is the hand-tuned vector"
+    x, prov = load_params("tuned")
+    assert x.tobytes() == spec.TUNED.tobytes(), "spec.TUNED is the shipped tuned file"
+    assert not np.array_equal(x, spec.HAND_TUNED), "the tuned vector is another vector"
+    for key in ("command", "optimize_command", "budget", "seed", "date_utc", "code",
+                "optimised_at_commit"):
+        assert prov.get(key) not in (None, ""), f"the tuned file records its {key}"
+    assert prov["budget"]["generations"] > 0 and prov["budget"]["n_evaluations"] > 0
+    assert "/" not in prov["optimisation_folder"], "a folder name, not a path of this machine"
+
+
 def test_a_file_of_a_shipped_name_wins_and_a_missing_one_lists_the_names(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     save_params(tmp_path / "tuned", FIXTURE)
