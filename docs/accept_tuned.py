@@ -42,8 +42,9 @@ from coland.harness.tuning.optimize import X_COLUMNS
 SLACK = 1.01
 
 
-def gates(x: np.ndarray) -> dict:
-    """The gate values of one vector on both shipped scenarios."""
+def gates(x: np.ndarray, ref: dict | None = None) -> dict:
+    """The gate values of one vector on both shipped scenarios; with ``ref``, it stops at the
+    first failed gate (the values not flown are missing)."""
     out: dict = {}
     for name in ("scenario1", "scenario2"):
         r = run_scenario(name, write=False, params=np.asarray(x))
@@ -55,12 +56,19 @@ def gates(x: np.ndarray) -> dict:
         out[f"{name}_J"] = f["J1_total"] + f["J2_total"]
         out[f"{name}_landed"] = bool(f["landed_all"] and (f["touchdown_spread_s"] or 0) <= 1.0
                                      and f.get("obstacle_cleared_all") is not False)
+        if ref is not None and not (out[f"{name}_hdot_lag"] <= SLACK * ref[f"{name}_hdot_lag"]
+                                    and out[f"{name}_landed"]):
+            out["oscillates"] = None
+            return out
     c = check_candidate(np.asarray(x), [load_scenario("scenario1"), load_scenario("scenario2")])
     out["oscillates"] = bool(c.oscillates)
     return out
 
 
 def passes(g: dict, ref: dict) -> bool:
+    """Every gate of the module docstring."""
+    if "scenario2_viol" not in g or g.get("oscillates") is None:
+        return False
     return (g["scenario1_hdot_lag"] <= SLACK * ref["scenario1_hdot_lag"]
             and g["scenario2_hdot_lag"] <= SLACK * ref["scenario2_hdot_lag"]
             and g["scenario2_landed"] and g["scenario1_landed"]
@@ -83,9 +91,10 @@ def main() -> int:
     X = f[list(X_COLUMNS)].to_numpy(float)
     chosen = None
     with ProcessPoolExecutor(args.workers) as pool:
-        for start in range(0, len(X), 2 * args.workers):
-            batch = list(range(start, min(start + 2 * args.workers, len(X))))
-            for k, g in zip(batch, pool.map(gates, X[batch]), strict=True):
+        for start in range(0, len(X), 8 * args.workers):
+            batch = list(range(start, min(start + 8 * args.workers, len(X))))
+            for k, g in zip(batch, pool.map(gates, X[batch], [ref] * len(batch)),
+                            strict=True):
                 row = f.iloc[k]
                 ok = passes(g, ref)
                 print(f"eval {int(row['eval'])} J1+J2 {row['S']:.3f}: "

@@ -3,9 +3,9 @@
     python docs/make_readme_results.py [--runs runs/readme] [--optimization DIR]
 
 Flies scenario1 and scenario2 with the default controller (the fuzzy allocator on the
-hand-tuned vector), with the shipped NSGA-II vector (``--params tuned``) and with the PID
-baseline; copies the default runs' figures to docs/figures/, and prints the Markdown tables the
-README shows (per-agent metrics of both scenarios, and `coland compare` of the three
+shipped NSGA-II vector), with the hand-tuned vector it replaced and with the PID baseline;
+copies the default runs' figures to docs/figures/, and prints the Markdown tables the README
+shows (per-agent metrics of both scenarios, and `coland compare` of the three
 controllers). With ``--optimization DIR`` (the folder of the `coland optimize` run that produced
 the tuned vector) it also copies that run's Pareto-front figure (`coland pareto DIR` draws it).
 """
@@ -51,7 +51,7 @@ def agent_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
-CONTROLLERS = (("hand-tuned", "fuzzy", None), ("tuned", "fuzzy", spec.TUNED),
+CONTROLLERS = (("tuned", "fuzzy", None), ("hand-tuned", "fuzzy", spec.HAND_TUNED),
                ("pid", "pid", None))
 """(run-folder suffix, longitudinal controller, fuzzy parameter vector or the default)."""
 
@@ -74,7 +74,7 @@ def main() -> None:
                 for png in sorted((res.run_dir / "figures").glob("*.png")):
                     shutil.copy(png, HERE / "figures" / f"{name}_{png.name}")
                 print(f"### {name} (fuzzy allocator, default)\n\n{agent_table(res.metrics)}\n")
-    print("### hand-tuned (default) vs tuned vs PID baseline (`coland compare`)\n")
+    print("### tuned (default) vs hand-tuned vs PID baseline (`coland compare`)\n")
     print(format_table(rows, markdown=True))
     if args.optimization is not None:
         shutil.copy(args.optimization / "pareto.png", HERE / "figures" / "pareto.png")

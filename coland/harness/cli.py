@@ -47,9 +47,9 @@ def main() -> None:
 @click.option("--controller", type=str, default=None,
               help="Longitudinal controller (overrides the scenario): fuzzy or pid.")
 @click.option("--params", "params_file", type=click.Path(path_type=Path), default=None,
-              help="Fuzzy parameter file (JSON, see `coland fis`) or a shipped name: "
-                   "hand-tuned (the default controller), tuned (the NSGA-II result). Flies the "
-                   "fuzzy allocator.")
+              help="Fuzzy parameter file (JSON, see `coland fis`) or a shipped name: tuned "
+                   "(the NSGA-II result, the default controller), hand-tuned. Flies the fuzzy "
+                   "allocator.")
 @click.option("--duration", "duration_s", type=float, default=None, callback=_finite,
               help="Simulated time limit [s] (overrides the scenario).")
 @click.option("--rate", "rate_hz", type=int, default=None,

@@ -18,7 +18,7 @@ def _fis_params(path: Path | None) -> tuple[Any, str]:
     from .params import ParamsError, default_params, load_params
 
     if path is None:
-        return default_params(), "the defaults (the hand-tuned vector)"
+        return default_params(), "the defaults (the shipped tuned vector)"
     try:
         x, _ = load_params(path)
     except ParamsError as exc:
@@ -27,7 +27,7 @@ def _fis_params(path: Path | None) -> tuple[Any, str]:
 
 
 _PARAMS_HELP = ("Parameter file (JSON, format coland-fuzzy-params) or a shipped name "
-                "(hand-tuned, tuned); default: hand-tuned, the default controller.")
+                "(tuned, hand-tuned); default: tuned, the default controller.")
 
 
 @main.group("fis")

@@ -18,10 +18,9 @@ non-standard JSON literals) and values outside the spec bounds are errors that n
 the field.
 
 Shipped vectors have names that every ``--params`` accepts in place of a file (a file of that
-name in the working folder wins): ``hand-tuned`` — the default controller,
-:data:`spec.HAND_TUNED` — and ``tuned``, the NSGA-II result of :data:`spec.TUNED_FILE`, whose
-provenance says how it was produced (it is cheaper on scenario1 but follows manoeuvres more
-lazily: README, Tuning).
+name in the working folder wins): ``tuned`` — the default controller, the NSGA-II result of
+:data:`spec.TUNED_FILE`, whose provenance says how it was produced — and ``hand-tuned``, the
+hand-tuned vector :data:`spec.HAND_TUNED` it replaced.
 """
 
 from __future__ import annotations
@@ -51,7 +50,7 @@ SHIPPED = ("tuned", "hand-tuned")
 
 
 def default_params() -> np.ndarray:
-    """The default controller's vector (a copy of :data:`spec.DEFAULT`, the hand-tuned one)."""
+    """The default controller's vector (a copy of :data:`spec.DEFAULT`, the tuned one)."""
     return spec.DEFAULT.copy()
 
 

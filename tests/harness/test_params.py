@@ -175,18 +175,21 @@ def test_load_accepts_integers_and_missing_provenance(tmp_path: Path):
     assert prov == {}, "absent provenance reads as an empty dict"
 
 
-def test_shipped_vectors_the_hand_tuned_default_and_the_tuned_file_with_its_provenance():
-    hand, _ = load_params("hand-tuned")
-    assert hand.tobytes() == spec.HAND_TUNED.tobytes() == spec.DEFAULT.tobytes(), \
-        "the default controller is the hand-tuned vector"
+def test_the_default_controller_is_the_shipped_tuned_file_with_its_provenance():
     x, prov = load_params("tuned")
-    assert x.tobytes() == spec.TUNED.tobytes(), "spec.TUNED is the shipped tuned file"
-    assert not np.array_equal(x, spec.HAND_TUNED), "the tuned vector is another vector"
+    assert x.tobytes() == spec.TUNED.tobytes() == spec.DEFAULT.tobytes(), \
+        "the default controller is the shipped tuned vector"
+    assert not np.array_equal(x, spec.HAND_TUNED), "it replaced the hand-tuned vector"
+    hand, _ = load_params("hand-tuned")
+    assert hand.tobytes() == spec.HAND_TUNED.tobytes()
     for key in ("command", "optimize_command", "budget", "seed", "date_utc", "code",
-                "optimised_at_commit"):
+                "optimised_at_commit", "gate", "hand_tuned_gate"):
         assert prov.get(key) not in (None, ""), f"the tuned file records its {key}"
     assert prov["budget"]["generations"] > 0 and prov["budget"]["n_evaluations"] > 0
     assert "/" not in prov["optimisation_folder"], "a folder name, not a path of this machine"
+    g, ref = prov["gate"], prov["hand_tuned_gate"]
+    assert g["scenario1_J"] < ref["scenario1_J"], "cheaper than the vector it replaced"
+    assert g["scenario1_hdot_lag"] <= ref["scenario1_hdot_lag"] * 1.01, "and not lazier"
 
 
 def test_a_file_of_a_shipped_name_wins_and_a_missing_one_lists_the_names(tmp_path, monkeypatch):

@@ -87,9 +87,9 @@ class Variable:
 #: The 10 decision variables, in vector order, with their bounds (the one place they are set).
 #: The hand-tuned values come from a hand-guided search on the two shipped scenarios (with the
 #: pitch damper and coordination of those scenarios): every agent lands together (spread < 1 s)
-#: with a sink below 1 m/s, clears the obstacle, |δT| well inside ±15°. They are the default
-#: controller (:data:`DEFAULT`); the NSGA-II result is shipped beside them (:data:`TUNED_FILE`,
-#: ``--params tuned``) but did not pass the acceptance gate to replace them (README, Tuning).
+#: with a sink below 1 m/s, clears the obstacle, |δT| well inside ±15°. The default controller
+#: (:data:`DEFAULT`) is the NSGA-II vector of :data:`TUNED_FILE`, which is no worse than them on
+#: both scenarios (``docs/accept_tuned.py``; README, Tuning); ``--params hand-tuned`` flies them.
 VARIABLES = (
     Variable("tvc_in1_span_mps", 0.5, 10.0, 5.0, "TVC FIS: span of ḣ deviation [m/s]"),
     Variable("tvc_in2_span_deg", 0.5, 10.0, 5.5, "TVC FIS: span of γ deviation [deg]"),
@@ -108,8 +108,8 @@ UPPER = np.array([v.upper for v in VARIABLES])
 HAND_TUNED = np.array([v.hand_tuned for v in VARIABLES])
 
 TUNED_FILE = Path(__file__).resolve().parent / "params" / "tuned.json"
-"""The shipped NSGA-II parameter file (``coland optimize`` + ``coland pareto --choose``; its
-``provenance`` holds the command, budget, seed, date and code version that produced it)."""
+"""The shipped NSGA-II parameter file (``coland optimize`` + ``docs/accept_tuned.py``; its
+``provenance`` holds the commands, budget, seed, date and code version that produced it)."""
 
 
 def check_vector(x: np.ndarray) -> np.ndarray:
@@ -140,8 +140,8 @@ def _shipped_vector(path: Path) -> np.ndarray:
 TUNED = _shipped_vector(TUNED_FILE)
 """The NSGA-II vector of :data:`TUNED_FILE`, in vector order (``--params tuned``)."""
 
-DEFAULT = HAND_TUNED.copy()
-"""The default controller's vector: the hand-tuned one (see :data:`VARIABLES`)."""
+DEFAULT = TUNED.copy()
+"""The default controller's vector: the shipped NSGA-II one (:data:`TUNED`)."""
 
 
 @dataclass(frozen=True)
