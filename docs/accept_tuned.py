@@ -34,20 +34,21 @@ import pandas as pd
 from coland.controllers.fuzzy import spec
 from coland.harness.params import save_params
 from coland.harness.run import run_scenario
-from coland.harness.scenario import load_scenario
 from coland.harness.tuning.constraints import assess
-from coland.harness.tuning.decision import check_candidate
+from coland.harness.tuning.decision import OscillationCriteria, assess_flight, oscillating
 from coland.harness.tuning.optimize import X_COLUMNS
 
 SLACK = 1.01
 
 
 def gates(x: np.ndarray, ref: dict | None = None) -> dict:
-    """The gate values of one vector on both shipped scenarios; with ``ref``, it stops at the
-    first failed gate (the values not flown are missing)."""
+    """The gate values of one vector on both shipped scenarios, each flown once; with ``ref``,
+    it stops at the first failed gate (the values not flown are missing)."""
     out: dict = {}
+    agents = []
     for name in ("scenario1", "scenario2"):
         r = run_scenario(name, write=False, params=np.asarray(x))
+        agents += assess_flight(r.telemetry, name)  # the oscillation test, on this flight
         air = r.telemetry[r.telemetry["status"] == "flying"]
         out[f"{name}_hdot_lag"] = float((air["hdot_mps"] - air["hdot_ref_mps"]).abs().max())
         a = assess([(name, r.telemetry, r.metrics)])
@@ -60,8 +61,7 @@ def gates(x: np.ndarray, ref: dict | None = None) -> dict:
                                     and out[f"{name}_landed"]):
             out["oscillates"] = None
             return out
-    c = check_candidate(np.asarray(x), [load_scenario("scenario1"), load_scenario("scenario2")])
-    out["oscillates"] = bool(c.oscillates)
+    out["oscillates"] = oscillating(agents, OscillationCriteria())
     return out
 
 

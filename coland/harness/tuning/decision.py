@@ -297,6 +297,11 @@ def assess_flight(telemetry: pd.DataFrame, scenario: str,
     return out
 
 
+def oscillating(agents: Sequence[AgentCheck], criteria: OscillationCriteria) -> bool:
+    """Whether any agent's q or ḣ − ḣ_ref reverses more than ``criteria.max_reversals``."""
+    return any(max(a.q_reversals, a.hdot_reversals) > criteria.max_reversals for a in agents)
+
+
 def check_candidate(x: np.ndarray, scenarios: Sequence[Scenario], eval_index: int = -1,
                     criteria: OscillationCriteria = OscillationCriteria()) -> CandidateCheck:
     """Fly ``x`` on ``scenarios`` (nothing written) and apply the oscillation test."""
@@ -317,9 +322,8 @@ def check_candidate(x: np.ndarray, scenarios: Sequence[Scenario], eval_index: in
                               oscillates=False, J1=math.nan, J2=math.nan,
                               error=f"{type(exc).__name__}: {' '.join(str(exc).split())}")
     landed = all(a.termination == LANDED for a in agents)
-    osc = any(max(a.q_reversals, a.hdot_reversals) > criteria.max_reversals for a in agents)
     return CandidateCheck(eval=eval_index, agents=tuple(agents), landed=landed,
-                          oscillates=osc, J1=J[0], J2=J[1])
+                          oscillates=oscillating(agents, criteria), J1=J[0], J2=J[1])
 
 
 # --- ordering the front -----------------------------------------------------------------------
@@ -542,5 +546,5 @@ def front_table(front: pd.DataFrame, chosen_eval: int | None = None) -> str:
 __all__ = ["ALL_OSCILLATE", "HISTORY_COLUMNS", "METHODS", "NO_FEASIBLE", "AgentCheck",
            "CandidateCheck", "Decision", "DecisionError", "OptimisationRun",
            "OscillationCriteria", "assess_flight", "check_candidate", "choose", "cost",
-           "front_table", "least_violating", "load_run", "provenance", "rank_front",
+           "front_table", "least_violating", "load_run", "oscillating", "provenance", "rank_front",
            "reversals", "write_choice"]
