@@ -16,7 +16,7 @@ from coland.harness.tuning.optimize import OptimizeError, Settings, optimize, re
 from coland.harness.tuning.problem import F_FAIL, KILL_HOOK_ENV, WORKER_DIED, LandingProblem
 
 SETTINGS = Settings(pop_size=4, n_gen=2, seed=5)
-NO_WALL = [c for c in opt.HISTORY_COLUMNS if c != "wall_s"]
+NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ from coland.harness.tuning.optimize import (
 )
 
 SETTINGS = Settings(pop_size=4, n_gen=4, seed=11)
-NO_WALL = [c for c in opt.HISTORY_COLUMNS if c != "wall_s"]
+NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)
 
 
 @pytest.fixture(scope="module")

@@ -23,7 +23,7 @@ from coland.harness.tuning.decision import least_violating
 from coland.harness.tuning.optimize import Settings, optimize, read_history, resume
 
 SETTINGS = Settings(pop_size=4, n_gen=1, seed=1)
-NO_WALL = [c for c in opt.HISTORY_COLUMNS if c != "wall_s"]
+NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)
 RUN_FILES = ("telemetry.csv", "manifest.json", "metrics.json", "figures/states.png",
              "figures/actuators.png", "figures/trajectory.png")
 

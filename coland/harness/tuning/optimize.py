@@ -93,6 +93,9 @@ G_COLUMNS = tuple(f"G_{n}" for n in cons.NAMES)
 RAW_COLUMNS = tuple(f"raw_{n}" for n in cons.NAMES)
 HISTORY_COLUMNS = ("generation", "eval", *X_COLUMNS, *F_COLUMNS, *G_COLUMNS, *RAW_COLUMNS,
                    "feasible", "reason", "wall_s")
+REPRODUCIBLE_COLUMNS = tuple(c for c in HISTORY_COLUMNS if c != "wall_s")
+"""The history columns that are identical whatever the backend, the number of workers, an
+interruption or the telemetry setting (all but the wall time)."""
 
 
 class OptimizeError(ValueError):
