@@ -1,6 +1,6 @@
 """Closed loop vs bare JSBSim: wall time of the 3-agent scenario, side by side in one run.
 
-closed loop = ``coland.harness.fleet.fly`` of scenario1 (baseline controller stack, telemetry on)
+closed loop = ``coland.harness.simulator.fly`` of scenario1 (baseline controller stack, telemetry on)
 bare        = the same three FDMs reset at the same ICs and trim, stepped for the same number of
               ticks with constant controls (``fdm.run()`` only).
 Prints both medians (of ``--repeat`` interleaved repeats) and the ratio. Goal: ratio <= 1.5.
@@ -15,8 +15,8 @@ import dataclasses
 import statistics
 import time
 
-from coland.harness.fleet import Fleet, fly
 from coland.harness.scenario import load_scenario
+from coland.harness.simulator import Fleet, fly
 from coland.harness.stack import build_stack
 from coland.harness.telemetry import TelemetryLog
 

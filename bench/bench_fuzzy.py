@@ -20,8 +20,8 @@ import numpy as np
 from bench_closed_loop import bare, closed_loop
 
 from coland.controllers.fuzzy import engine, reference, spec
-from coland.harness.fleet import Fleet
 from coland.harness.scenario import load_scenario
+from coland.harness.simulator import Fleet
 
 
 def best_of(fn, repeat: int, inner: int) -> float:

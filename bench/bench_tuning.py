@@ -32,7 +32,7 @@ import numpy as np
 
 from coland.controllers.fuzzy import spec
 from coland.harness.scenario import load_scenario
-from coland.harness.tuning.problem import LandingProblem, evaluate_one
+from coland.tuning.problem import LandingProblem, evaluate_one
 
 
 def generation(scenarios, X: np.ndarray, workers: int) -> tuple[float, float, int, float]:

@@ -1,14 +1,37 @@
 """coland: coordinated landing of several thrust-vectoring aircraft on JSBSim.
 
-Packages: ``coland.harness`` (simulation side: scenarios, FDM wrapper, fleet, telemetry, metrics,
-CLI) and ``coland.controllers`` (control side: pure numpy, never imports jsbsim/pandas/matplotlib).
-``coland.aircraft`` holds the JSBSim aircraft data.
+Packages, imports running downward only (``docs/architecture.md``; checked by import-linter):
+``cli`` → ``tuning`` → ``api`` → ``plots`` → ``analysis`` → ``records`` → ``harness`` →
+``controllers``; ``aircraft`` holds the JSBSim data. The names below are the Python API; they
+are imported on first use, so ``import coland.controllers`` loads neither jsbsim, pandas nor
+matplotlib.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
-from .harness.run import RunResult, run_scenario  # noqa: E402
-from .harness.scenario import AgentIC, Obstacle, Scenario, ScenarioError, load_scenario  # noqa: E402
+_API = {
+    "RunResult": "coland.api", "run_scenario": "coland.api", "write_run": "coland.api",
+    "Simulator": "coland.harness.simulator", "simulate": "coland.harness.simulator",
+    "Flight": "coland.harness.simulator",
+    "AgentIC": "coland.harness.scenario", "Obstacle": "coland.harness.scenario",
+    "Scenario": "coland.harness.scenario", "ScenarioError": "coland.harness.scenario",
+    "load_scenario": "coland.harness.scenario",
+}
 
-__all__ = ["AgentIC", "Obstacle", "RunResult", "Scenario", "ScenarioError", "load_scenario",
-           "run_scenario", "__version__"]
+__all__ = [*sorted(_API), "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    """The Python API, imported on first use (PEP 562)."""
+    if name in _API:
+        return getattr(importlib.import_module(_API[name]), name)
+    raise AttributeError(f"module 'coland' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -31,12 +31,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from coland.analysis.requirements import assess
+from coland.api import run_scenario
 from coland.controllers.fuzzy import spec
-from coland.harness.params import save_params
-from coland.harness.run import run_scenario
-from coland.harness.tuning.constraints import assess
-from coland.harness.tuning.decision import OscillationCriteria, assess_flight, oscillating
-from coland.harness.tuning.optimize import X_COLUMNS
+from coland.records.params import save_params
+from coland.tuning.decision import OscillationCriteria, assess_flight, oscillating
+from coland.tuning.optimize import X_COLUMNS
 
 SLACK = 1.01
 

@@ -16,9 +16,9 @@ import argparse
 import shutil
 from pathlib import Path
 
+from coland.analysis.compare import format_table, summarize
+from coland.api import run_scenario
 from coland.controllers.fuzzy import spec
-from coland.harness.compare import format_table, summarize
-from coland.harness.run import run_scenario
 
 HERE = Path(__file__).resolve().parent
 AGENT_COLS = (("termination", "termination", "s"), ("touchdown_time_s", "t_td [s]", ".2f"),

@@ -14,7 +14,8 @@ import dataclasses
 from pathlib import Path
 
 from coland import AgentIC, Scenario, run_scenario
-from coland.harness.plots import save_figure, trajectory_figure
+from coland.plots.flight import trajectory_figure
+from coland.plots.style import save_figure
 
 
 def make_scenario(spacing_m: float, duration_s: float) -> Scenario:

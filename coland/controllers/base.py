@@ -15,8 +15,8 @@ from typing import Protocol
 
 import numpy as np
 
-from . import signals as sig
-from .jit import kernel
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
 
 SURFACE_LIMIT_RAD = math.radians(20.0)  # elevator and TVC: the paper's Table 2 (±20°)
 #: lower and upper bound of every command column (layout ``signals.CMD``)

@@ -48,9 +48,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import signals as sig
-from .jit import kernel
-from .trim_schedule import TrimSchedule, lookup
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
+from coland.controllers.trim_schedule import TrimSchedule, lookup
 
 CONSENSUS = 0
 LEADER_FOLLOWER = 1

@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from . import signals as sig
-from .jit import kernel
-from .trim_schedule import TrimSchedule, lookup
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
+from coland.controllers.trim_schedule import TrimSchedule, lookup
 
 
 @kernel

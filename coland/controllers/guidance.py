@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import signals as sig
-from .jit import kernel
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
 
 
 @kernel

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from . import signals as sig
-from .jit import kernel
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
 
 _PSI_CMD_LIMIT = math.radians(20.0)
 

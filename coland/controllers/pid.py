@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
-from . import signals as sig
-from .guidance import gamma_command
-from .jit import kernel
+from coland.controllers import signals as sig
+from coland.controllers.guidance import gamma_command
+from coland.controllers.jit import kernel
 
 _I_LIMIT_RAD = math.radians(10.0)
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .jit import kernel
+from coland.controllers.jit import kernel
 
 
 @dataclass(frozen=True)

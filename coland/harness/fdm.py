@@ -26,8 +26,8 @@ import numpy as np
 os.environ.setdefault("JSBSIM_DEBUG", "0")  # JSBSim reads it once, at import: no banner
 import jsbsim  # noqa: E402
 
-from ..controllers import signals as sig  # noqa: E402
-from ..controllers.jit import kernel  # noqa: E402
+from coland.controllers import signals as sig  # noqa: E402
+from coland.controllers.jit import kernel  # noqa: E402
 
 FT = 0.3048
 LBF = 4.4482216152605

@@ -26,7 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..controllers.fuzzy.spec import DEFAULT, VARIABLES
+from coland.controllers.fuzzy.spec import DEFAULT, VARIABLES
 
 SHIPPED = ("scenario1", "scenario2")
 

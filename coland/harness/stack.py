@@ -11,19 +11,19 @@ import dataclasses
 
 import numpy as np
 
-from ..controllers.autothrottle import Autothrottle
-from ..controllers.coordination import (
+from coland.controllers.autothrottle import Autothrottle
+from coland.controllers.coordination import (
     CONSENSUS,
     LEADER_FOLLOWER,
     CoordinationParams,
     Coordinator,
 )
-from ..controllers.fuzzy.allocator import FuzzyAllocator
-from ..controllers.glide import GlideSlope
-from ..controllers.lateral import LateralHold
-from ..controllers.pid import PidLongitudinal
-from .fleet import Stack
-from .scenario import Scenario, adjacency_matrix, params_vector
+from coland.controllers.fuzzy.allocator import FuzzyAllocator
+from coland.controllers.glide import GlideSlope
+from coland.controllers.lateral import LateralHold
+from coland.controllers.pid import PidLongitudinal
+from coland.harness.scenario import Scenario, adjacency_matrix, params_vector
+from coland.harness.simulator import Stack
 
 
 def build_stack(sc: Scenario) -> Stack:

@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 
-from ..controllers import signals as sig
-from ..controllers.jit import kernel
-from .fdm import E as XE
-from .scenario import Scenario
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
+from coland.harness.fdm import E as XE
+from coland.harness.scenario import Scenario
 
 LANDED = "landed"
 TIME_LIMIT = "time_limit"

@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import jsbsim
 
-from .fdm import DEG, FT, LBF, new_fdm, write_ic
+from coland.harness.fdm import DEG, FT, LBF, new_fdm, write_ic
 
 
 class TrimError(RuntimeError):

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from coland.api import run_scenario
 from coland.controllers.fuzzy import engine, spec
-from coland.harness.run import run_scenario
 from coland.harness.scenario import params_vector
-from coland.harness.telemetry import read_telemetry
+from coland.records.telemetry_csv import read_telemetry
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import dataclasses
 
 import pytest
 
-from coland.harness.run import run_scenario
+from coland.api import run_scenario
 from coland.harness.scenario import (
     AgentIC,
     CoordinationConfig,

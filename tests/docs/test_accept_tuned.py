@@ -10,8 +10,8 @@ from pathlib import Path
 import pandas as pd
 
 from coland.controllers.fuzzy import spec
-from coland.harness.params import load_params
-from coland.harness.tuning.optimize import X_COLUMNS
+from coland.records.params import load_params
+from coland.tuning.optimize import X_COLUMNS
 
 SCRIPT = Path(__file__).resolve().parents[2] / "docs" / "accept_tuned.py"
 

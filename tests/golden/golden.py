@@ -41,7 +41,7 @@ SKIP = {"separation_events"}
 
 def current(name: str) -> dict[str, Any]:
     """The metrics of a fresh run of shipped scenario ``name`` (nothing written)."""
-    from coland.harness.run import run_scenario
+    from coland.api import run_scenario
 
     return run_scenario(name, write=False).metrics
 

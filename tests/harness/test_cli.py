@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-import coland.harness.run as run_mod
-from coland.harness import cli
-from coland.harness.run import run_scenario
-from coland.harness.rundir import partial_path
+import coland.api as run_mod
+from coland.api import run_scenario
+from coland.cli import main as cli
 from coland.harness.scenario import load_scenario
+from coland.records.rundir import partial_path
 
 COLAND = Path(sys.executable).parent / "coland"
 

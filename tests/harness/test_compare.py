@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pytest
 
-from coland.harness.compare import COLUMNS, CompareError, format_table, summarize
-from coland.harness.run import run_scenario
-from coland.harness.tuning.constraints import assess
+from coland.analysis.compare import COLUMNS, CompareError, format_table, summarize
+from coland.analysis.requirements import assess
+from coland.api import run_scenario
 
 
 @pytest.fixture(scope="module")

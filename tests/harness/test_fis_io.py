@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from coland.cli import main as cli
 from coland.controllers.fuzzy import spec
-from coland.harness import cli
-from coland.harness.fis_io import (
+from coland.records.fis_io import (
     FisFormatError,
     export_fis,
     from_fis_text,
@@ -21,7 +21,7 @@ from coland.harness.fis_io import (
     to_fis_text,
     to_json_document,
 )
-from coland.harness.params import load_params, save_params
+from coland.records.params import load_params, save_params
 
 COLAND = Path(sys.executable).parent / "coland"
 SYSTEMS = {f.name: f for f in spec.SYSTEMS}
@@ -383,7 +383,7 @@ def test_export_rejects_unknown_format_and_bad_vector(tmp_path: Path):
 # --------------------------------------------------------------------------------- figures --
 
 def test_membership_figure_draws_the_sampled_sets():
-    from coland.harness.plots import membership_figure
+    from coland.plots.fuzzy import membership_figure
 
     s = spec.sample(spec.TVC, spec.DEFAULT[None, :5])
     fig = membership_figure(s)
@@ -405,7 +405,7 @@ def test_membership_figure_draws_the_sampled_sets():
 def test_control_surface_is_antisymmetric_and_uses_the_engine():
     engine = pytest.importorskip("coland.controllers.fuzzy.engine",
                                  reason="engine.py is being written in parallel")
-    from coland.harness.plots import control_surface, surface_figure
+    from coland.plots.fuzzy import control_surface, surface_figure
 
     b = _block(spec.TVC, _random_vectors(1, seed=1)[0])
     x1, x2, z = control_surface(spec.TVC, b, n=21)

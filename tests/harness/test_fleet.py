@@ -13,11 +13,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from coland.harness.fleet import Fleet, fly
-from coland.harness.run import run_scenario
+from coland.api import run_scenario
 from coland.harness.scenario import CoordinationConfig, Limits, load_scenario
+from coland.harness.simulator import Fleet, fly
 from coland.harness.stack import build_stack
-from coland.harness.telemetry import TelemetryLog, write_csv
+from coland.harness.telemetry import TelemetryLog
+from coland.records.telemetry_csv import write_csv
 
 SINK = 46.0 * math.sin(math.radians(3.0))
 GEAR_M = 0.32  # CG height above the wheels when they touch (aircraft README)

@@ -9,10 +9,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from coland.harness.metrics import compute_metrics
-from coland.harness.rundir import write_json
+from coland.analysis.metrics import compute_metrics
 from coland.harness.scenario import Obstacle
-from coland.harness.telemetry import COLUMNS, read_telemetry, write_csv
+from coland.harness.telemetry import COLUMNS
+from coland.records.rundir import write_json
+from coland.records.telemetry_csv import read_telemetry, write_csv
 
 DT = 0.5
 

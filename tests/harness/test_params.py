@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from coland.controllers.fuzzy import spec
-from coland.harness.params import (
+from coland.records.params import (
     FORMAT,
     VERSION,
     ParamsError,

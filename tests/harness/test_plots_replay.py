@@ -15,10 +15,14 @@ from click.testing import CliRunner
 from matplotlib.figure import Figure
 from PIL import Image
 
-from coland.harness import cli, plots
-from coland.harness.run import run_scenario
+from coland.api import run_scenario
+from coland.cli import files as cli_files
+from coland.cli import main as cli
 from coland.harness.scenario import scenario_from_dict
-from coland.harness.telemetry import read_telemetry, write_csv
+from coland.plots import compare as plots_compare
+from coland.plots import flight as plots
+from coland.plots import style as plots_style
+from coland.records.telemetry_csv import read_telemetry, write_csv
 
 COLAND = Path(sys.executable).parent / "coland"
 DURATION_S = 20.0
@@ -69,9 +73,9 @@ def test_run_writes_three_pngs_of_paper_width(runs):
                 im.verify()
             with Image.open(path) as im:
                 w, h = im.size
-            assert w == round(plots.PAPER_WIDTH_IN * DPI), (
-                f"{name}/{fname}: {plots.PAPER_WIDTH_IN} in at {DPI} dpi is "
-                f"{round(plots.PAPER_WIDTH_IN * DPI)} px wide (got {w})")
+            assert w == round(plots_style.PAPER_WIDTH_IN * DPI), (
+                f"{name}/{fname}: {plots_style.PAPER_WIDTH_IN} in at {DPI} dpi is "
+                f"{round(plots_style.PAPER_WIDTH_IN * DPI)} px wide (got {w})")
             assert 300 <= h <= 1500, f"{name}/{fname}: sensible height (got {h} px)"
             assert path.stat().st_size > 20_000, f"{name}/{fname}: not an empty canvas"
 
@@ -80,7 +84,7 @@ def test_run_writes_three_pngs_of_paper_width(runs):
     (lambda df, sc: plots.states_figure(df), 6, "abcdef"),
     (lambda df, sc: plots.actuators_figure(df), 4, "abcd"),
     (lambda df, sc: plots.trajectory_figure(df, sc.obstacle), 2, "ab"),
-    (lambda df, sc: plots.compare_figure([("one", df), ("two", df)]), 2, "ab"),
+    (lambda df, sc: plots_compare.compare_figure([("one", df), ("two", df)]), 2, "ab"),
 ], ids=["states", "actuators", "trajectory", "compare"])
 def test_figure_axes_panel_letters_and_unit_labels(runs, make, n_axes, letters):
     run = runs["scenario2"]
@@ -93,12 +97,12 @@ def test_figure_axes_panel_letters_and_unit_labels(runs, make, n_axes, letters):
         assert [t[:3] for t in titles] == [f"({c})" for c in letters], (
             f"panels lettered (a), (b), ... in order: {titles}")
         _labels_have_units(fig)
-        assert fig.get_figwidth() == plots.PAPER_WIDTH_IN, "paper width"
+        assert fig.get_figwidth() == plots_style.PAPER_WIDTH_IN, "paper width"
         assert len(fig.legends) == 1, "one figure legend"
         legend = [t.get_text() for t in fig.legends[0].get_texts()]
         assert {"A1", "A2", "A3"} <= set(legend), f"legend names every agent: {legend}"
     finally:
-        plots.plt.close(fig)
+        plots_style.plt.close(fig)
 
 
 def test_agent_colour_is_the_same_in_every_figure(runs):
@@ -115,7 +119,7 @@ def test_agent_colour_is_the_same_in_every_figure(runs):
                 f"A1, A2, A3 drawn in {list(expected.values())} (got {colours})")
     finally:
         for fig in figs:
-            plots.plt.close(fig)
+            plots_style.plt.close(fig)
 
 
 def test_trajectory_draws_the_obstacle_and_its_margin(runs):
@@ -132,7 +136,7 @@ def test_trajectory_draws_the_obstacle_and_its_margin(runs):
             assert any(r[2] == pytest.approx(ob.top_m + ob.clearance_margin_m) for r in rects), (
                 f"clearance-margin outline top + margin in {ax.get_title()!r}")
     finally:
-        plots.plt.close(fig)
+        plots_style.plt.close(fig)
 
 
 def test_plot_command_redraws_into_out(runs, tmp_path):
@@ -195,9 +199,9 @@ def test_replay_of_tampered_csv_lists_the_difference_and_exits_1(runs, tmp_path)
 
 def test_metrics_diff_is_type_strict_and_names_paths():
     a = {"fleet": {"landed_all": True, "events": [{"t": 1.0}]}, "x": 1.0}
-    assert cli.metrics_diff(a, json.loads(json.dumps(a))) == [], "equal documents: no lines"
+    assert cli_files.metrics_diff(a, json.loads(json.dumps(a))) == [], "equal documents: no lines"
     b = {"fleet": {"landed_all": 1, "events": [{"t": 2.0}]}, "y": 0.0}
-    assert cli.metrics_diff(a, b) == [
+    assert cli_files.metrics_diff(a, b) == [
         "fleet.landed_all: recorded True, replayed 1",
         "fleet.events[0].t: recorded 1.0, replayed 2.0",
         "x: recorded 1.0, missing in the replay",
@@ -252,7 +256,7 @@ def test_compare_plot_writes_the_overlay(runs, tmp_path):
     assert res.exit_code == 0, f"compare --plot exits 0: {res.output}"
     assert res.stdout.splitlines()[-1] == f"wrote {out}", "reports the file"
     with Image.open(out) as im:
-        assert im.format == "PNG" and im.size[0] == round(plots.PAPER_WIDTH_IN * DPI), (
+        assert im.format == "PNG" and im.size[0] == round(plots_style.PAPER_WIDTH_IN * DPI), (
             "a paper-width PNG")
 
 

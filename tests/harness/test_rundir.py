@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from coland.harness.rundir import RunDir, default_run_dir, write_json
+from coland.records.rundir import RunDir, default_run_dir, write_json
 
 NOW = datetime(2026, 12, 13, 14, 42, 10, tzinfo=UTC)
 

@@ -6,15 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from coland.harness.telemetry import (
-    COLUMNS,
-    EXTRA_COLUMNS,
-    UNITS,
-    TelemetryError,
-    TelemetryLog,
-    read_telemetry,
-    write_csv,
-)
+from coland.harness.telemetry import COLUMNS, EXTRA_COLUMNS, UNITS, TelemetryLog
+from coland.records.telemetry_csv import TelemetryError, read_telemetry, write_csv
 
 SPEC_COLUMNS = (
     "tick,time_s,agent,x_m,y_m,h_m,speed_mps,alpha_deg,alpha_trim_deg,gamma_deg,theta_deg,"

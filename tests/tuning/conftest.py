@@ -42,14 +42,14 @@ def short_file(tmp_path: Path) -> Path:
 @pytest.fixture
 def quick_connect(monkeypatch):
     """A 1 s Dask connect timeout (an unreachable scheduler fails fast)."""
-    from coland.harness.tuning import problem
+    from coland.tuning import problem
 
     monkeypatch.setattr(problem._Dask, "CONNECT_TIMEOUT_S", 1.0)
 
 
 def cli_entry(argv, capsys):
     """Run ``coland`` in process: (exit code, stdout, stderr)."""
-    from coland.harness import cli
+    from coland.cli import main as cli
 
     with pytest.raises(SystemExit) as info:
         cli.entry(argv)

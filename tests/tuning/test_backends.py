@@ -1,6 +1,6 @@
 """Backends: Dask (a LocalCluster on 127.0.0.1) equals one process exactly; dead workers.
 
-The kill hook (``COLAND_TEST_KILL_ON``, :data:`coland.harness.tuning.problem.KILL_HOOK_ENV`)
+The kill hook (``COLAND_TEST_KILL_ON``, :data:`coland.tuning.problem.KILL_HOOK_ENV`)
 makes a chosen evaluation's worker call ``os._exit(1)`` on its first attempt(s).
 """
 
@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 
 from coland.controllers.fuzzy import spec
-from coland.harness.tuning import optimize as opt
-from coland.harness.tuning.optimize import OptimizeError, Settings, optimize, read_history, resume
-from coland.harness.tuning.problem import F_FAIL, KILL_HOOK_ENV, WORKER_DIED, LandingProblem
+from coland.tuning import optimize as opt
+from coland.tuning.optimize import OptimizeError, Settings, optimize, read_history, resume
+from coland.tuning.problem import F_FAIL, KILL_HOOK_ENV, WORKER_DIED, LandingProblem
 
 SETTINGS = Settings(pop_size=4, n_gen=2, seed=5)
 NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)

@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from coland.analysis import requirements as cons
+from coland.api import run_scenario
 from coland.controllers.fuzzy import spec
-from coland.harness.run import run_scenario
-from coland.harness.tuning import constraints as cons
 
 
 def test_table_has_one_row_per_table2_entry_with_its_limit():

@@ -9,11 +9,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from coland.harness import cli
-from coland.harness.params import load_params
-from coland.harness.tuning import decision as dec
-from coland.harness.tuning import optimize as opt
-from coland.harness.tuning.decision import (
+from coland.cli import tuning as cli_tuning
+from coland.records.params import load_params
+from coland.tuning import decision as dec
+from coland.tuning import optimize as opt
+from coland.tuning.decision import (
     CandidateCheck,
     DecisionError,
     OscillationCriteria,
@@ -226,15 +226,15 @@ def test_cli_empty_history_exit_2(tmp_path, capsys):
 
 
 def test_cli_method_list_matches_the_module():
-    assert cli._PARETO_METHODS == dec.METHODS
+    assert cli_tuning._PARETO_METHODS == dec.METHODS
 
 
 def test_pareto_figure_marks_the_chosen_point():
-    from coland.harness.plots import pareto_figure
+    from coland.plots.pareto import pareto_figure
 
     h = _history()
     h.loc[6, ["F_J1", "F_J2"]] = 1.0e12  # a failed flight: not placed
-    fig = pareto_figure(h, opt.pareto_front(h), chosen=h.iloc[2])
+    fig = pareto_figure(h, opt.pareto_front(h), chosen=h.iloc[2], fail_value=1.0e12)
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert "chosen (eval 2)" in labels and "Pareto front (4)" in labels
     assert any("1 failed" in s for s in labels)

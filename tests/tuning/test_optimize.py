@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from coland.harness.tuning import optimize as opt
-from coland.harness.tuning.optimize import (
+from coland.tuning import optimize as opt
+from coland.tuning.optimize import (
     OptimizeError,
     Settings,
     optimize,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from coland.harness.tuning import optimize as opt
+from coland.tuning import optimize as opt
 
 COLAND = Path(sys.executable).parent / "coland"
 

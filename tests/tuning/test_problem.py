@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
+from coland.analysis import requirements as cons
 from coland.controllers.fuzzy import spec
-from coland.harness.tuning import constraints as cons
-from coland.harness.tuning.problem import F_FAIL, LandingProblem, evaluate_one
+from coland.tuning.problem import F_FAIL, LandingProblem, evaluate_one
 
 
 def test_evaluation_f_is_the_fleet_effort(low):
-    from coland.harness.run import run_scenario
+    from coland.api import run_scenario
 
     e = evaluate_one(spec.DEFAULT, [low], {})
     m = run_scenario(low, write=False, params=spec.DEFAULT).metrics["fleet"]

@@ -14,13 +14,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from coland.harness import cli  # noqa: F401 - before cli_tuning (it registers the commands)
-from coland.harness.run import run_scenario
+from coland.api import run_scenario
+from coland.cli import main as cli  # noqa: F401 - before cli_tuning (it registers the commands)
 from coland.harness.scenario import Scenario
-from coland.harness.tuning import optimize as opt
-from coland.harness.tuning import runs
-from coland.harness.tuning.decision import least_violating
-from coland.harness.tuning.optimize import Settings, optimize, read_history, resume
+from coland.tuning import optimize as opt
+from coland.tuning import runs
+from coland.tuning.decision import least_violating
+from coland.tuning.optimize import Settings, optimize, read_history, resume
 
 SETTINGS = Settings(pop_size=4, n_gen=1, seed=1)
 NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)
@@ -53,7 +53,7 @@ def _partials(folder):
 @pytest.fixture
 def no_figures(monkeypatch):
     """run_scenario draws no figures (in this process): the telemetry is the same."""
-    from coland.harness import run
+    from coland import api as run
 
     monkeypatch.setattr(run, "write_figures", lambda df, sc, folder: [])
 
@@ -227,7 +227,7 @@ def test_invalid_telemetry_is_a_click_error(tmp_path, capsys):
 
 
 def test_cli_telemetry_choices_match_the_module():
-    from coland.harness import cli_tuning
+    from coland.cli import tuning as cli_tuning
 
     assert cli_tuning._TELEMETRY == runs.TELEMETRY_MODES
     assert cli_tuning._TELEMETRY[0] == runs.DEFAULT_TELEMETRY

@@ -30,11 +30,11 @@ import math
 
 import numpy as np
 
-from .. import signals as sig
-from ..guidance import gamma_command
-from ..jit import kernel
-from . import spec
-from .engine import evaluate
+from coland.controllers import signals as sig
+from coland.controllers.fuzzy import spec
+from coland.controllers.fuzzy.engine import evaluate
+from coland.controllers.guidance import gamma_command
+from coland.controllers.jit import kernel
 
 FIS_COLUMNS = ("fis_tvc_in1", "fis_tvc_in2", "fis_tvc_out_deg", "fis_ele_in1", "fis_ele_in2",
                "fis_ele_out_deg")
@@ -115,7 +115,7 @@ class FuzzyAllocator:
         self.B = np.zeros((3, 2 * n))  # input 1, input 2, output; TVC rows then elevator rows
         self._view = self.B.reshape(6, n).T  # (n × 6) in TELEMETRY order, no copy
         if self.backend == "skfuzzy":
-            from .reference import evaluate_reference
+            from coland.controllers.fuzzy.reference import evaluate_reference
             self._eval = evaluate_reference
         else:
             self._eval = evaluate

@@ -27,8 +27,8 @@ import math
 
 import numpy as np
 
-from ..jit import kernel
-from .spec import Sampled
+from coland.controllers.fuzzy.spec import Sampled
+from coland.controllers.jit import kernel
 
 _EPS = float(np.finfo(float).eps)
 

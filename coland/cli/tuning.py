@@ -7,8 +7,8 @@ from typing import Any
 
 import click
 
-from .cli import _Fail, _finite, main
-from .scenario import ScenarioError
+from coland.cli.common import Fail, finite
+from coland.harness.scenario import ScenarioError
 
 # --- coland optimize: NSGA-II tuning of the fuzzy sets (coland/harness/tuning) ----------------
 
@@ -18,7 +18,7 @@ _TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "p
            "seed": 0}
 
 
-@main.command("optimize")
+@click.command("optimize")
 @click.option("--scenario", "scenarios", multiple=True, metavar="S",
               help="Scenario to fly in every evaluation (repeatable; a .toml file or a shipped "
                    "name). Default: scenario1.")
@@ -27,13 +27,13 @@ _TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "p
               help="Generations (Table 3: 1000); with --resume: generations to add "
                    "(default: what is left of the planned total).")
 @click.option("--seed", type=int, default=None, help="Random seed (default 0).")
-@click.option("--eta-c", "eta_c", type=float, default=None, callback=_finite,
+@click.option("--eta-c", "eta_c", type=float, default=None, callback=finite,
               help="SBX distribution index η_c (Table 3: 15).")
-@click.option("--eta-m", "eta_m", type=float, default=None, callback=_finite,
+@click.option("--eta-m", "eta_m", type=float, default=None, callback=finite,
               help="Polynomial mutation distribution index η_m (Table 3: 15).")
-@click.option("--pm", type=float, default=None, callback=_finite,
+@click.option("--pm", type=float, default=None, callback=finite,
               help="Mutation probability per variable (Table 3: 0.10).")
-@click.option("--pc", type=float, default=None, callback=_finite,
+@click.option("--pc", type=float, default=None, callback=finite,
               help="Crossover probability per mating (default 0.9; the paper gives none).")
 @click.option("--workers", type=int, default=None,
               help="Evaluation processes (default: all local cores; results do not depend on "
@@ -66,20 +66,20 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
     that dies is survived: its evaluation is retried once, then infeasible ("worker died
     (twice)").
     """
-    from .rundir import default_run_dir
-    from .scenario import load_scenario
-    from .tuning.optimize import OptimizeError, Settings, optimize, resume
+    from coland.harness.scenario import load_scenario
+    from coland.records.rundir import default_run_dir
+    from coland.tuning.optimize import OptimizeError, Settings, optimize, resume
 
     if workers is not None and workers < 1:
-        raise _Fail(f"--workers: expected an integer >= 1, got {workers}")
+        raise Fail(f"--workers: expected an integer >= 1, got {workers}")
     if gens is not None and gens < 1:
-        raise _Fail(f"--gens: expected an integer >= 1, got {gens}")
+        raise Fail(f"--gens: expected an integer >= 1, got {gens}")
     if dask is not None:
         dask = dask.strip()
         if not dask:
-            raise _Fail("--dask: expected 'local' or a scheduler address, got ''")
+            raise Fail("--dask: expected 'local' or a scheduler address, got ''")
         if dask != "local" and workers is not None:
-            raise _Fail(f"--workers: cannot be given with --dask {dask} (the cluster's workers "
+            raise Fail(f"--workers: cannot be given with --dask {dask} (the cluster's workers "
                         "are used; --workers sizes only --dask local)")
     try:
         if resume_dir is not None:
@@ -88,7 +88,7 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
                      "--telemetry": telemetry}
             given = [k for k, v in fixed.items() if v is not None]
             if given:
-                raise _Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
+                raise Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
                             f"are in {resume_dir / 'optimize.json'})")
             res = resume(resume_dir, more_gens=gens, workers=workers, dask=dask,
                          progress=not no_progress)
@@ -105,7 +105,7 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
             res = optimize(scs, settings, folder, workers=workers, dask=dask,
                            progress=not no_progress, telemetry=telemetry or _TELEMETRY[0])
     except (ScenarioError, OptimizeError) as exc:
-        raise _Fail(str(exc)) from None
+        raise Fail(str(exc)) from None
     feasible = int(res.pareto["feasible"].sum()) if len(res.pareto) else 0
     click.echo(f"optimize folder: {res.out}")
     click.echo(f"generations {res.generations}, evaluations {res.n_eval}, pareto.csv "
@@ -128,7 +128,7 @@ def _echo_runs(report: Any, label: str) -> None:
 
 def _check_settings(settings: Any) -> None:
     """Settings errors with the option names of the command line."""
-    from .tuning.optimize import OptimizeError
+    from coland.tuning.optimize import OptimizeError
 
     option = {"pop_size": "--pop", "n_gen": "--gens", "eta_c": "--eta-c", "eta_m": "--eta-m",
               "prob_mutation_var": "--pm", "prob_crossover": "--pc", "seed": "--seed"}
@@ -136,7 +136,7 @@ def _check_settings(settings: Any) -> None:
         settings.check()
     except OptimizeError as exc:
         field, _, rest = str(exc).partition(": ")
-        raise _Fail(f"{option.get(field, field)}: {rest}") from None
+        raise Fail(f"{option.get(field, field)}: {rest}") from None
 
 # --- end of coland optimize -------------------------------------------------------------------
 
@@ -146,7 +146,7 @@ def _check_settings(settings: Any) -> None:
 _PARETO_METHODS = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")  # decision.METHODS
 
 
-@main.command("pareto")
+@click.command("pareto")
 @click.argument("opt_dir", metavar="DIR", type=click.Path(path_type=Path))
 @click.option("--choose", "do_choose", is_flag=True,
               help="Choose the operating point (lowest cost without oscillation near the "
@@ -154,7 +154,7 @@ _PARETO_METHODS = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")  # d
 @click.option("--method", type=click.Choice(_PARETO_METHODS), default="lowest-cost",
               show_default=True, help="Order in which the front is tried (with --choose).")
 @click.option("--weights", nargs=2, type=float, default=(0.5, 0.5), show_default=True,
-              callback=_finite, help="J1, J2 weights of pseudo-weights and asf.")
+              callback=finite, help="J1, J2 weights of pseudo-weights and asf.")
 @click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Parameter file to write with --choose (default: DIR/chosen_params.json).")
 @click.option("--no-runs", is_flag=True,
@@ -177,8 +177,9 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     DIR/evals), complete ones kept, those of evaluations no longer on the front removed; with
     no feasible evaluation, the least-violating one's, in DIR/pareto/least-violating-<eval>/.
     """
-    from .plots import pareto_figure, save_figure
-    from .tuning.decision import (
+    from coland.plots.pareto import pareto_figure
+    from coland.plots.style import save_figure
+    from coland.tuning.decision import (
         NO_FEASIBLE,
         DecisionError,
         choose,
@@ -186,16 +187,17 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
         load_run,
         write_choice,
     )
+    from coland.tuning.problem import F_FAIL
 
     if out is not None and not do_choose:
-        raise _Fail("--out: only with --choose")
+        raise Fail("--out: only with --choose")
     if workers is not None and workers < 1:
-        raise _Fail(f"--workers: expected an integer >= 1, got {workers}")
+        raise Fail(f"--workers: expected an integer >= 1, got {workers}")
     try:
         run = load_run(opt_dir)
         decision = choose(run, method=method, weights=weights) if do_choose else None
     except DecisionError as exc:
-        raise _Fail(str(exc)) from None
+        raise Fail(str(exc)) from None
     for note in run.notes:
         click.echo(f"note: {note}")
     n_feas = int(run.history["feasible"].sum())
@@ -208,9 +210,10 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     try:
         title = (f"{opt_dir.name}: no feasible evaluation (star: least-violating)"
                  if decision is not None and decision.fallback == NO_FEASIBLE else "")
-        save_figure(pareto_figure(run.history, run.front, chosen, title=title), png, dpi=150)
+        save_figure(pareto_figure(run.history, run.front, chosen, title=title,
+                                 fail_value=F_FAIL), png, dpi=150)
     except OSError as exc:
-        raise _Fail(f"{png}: cannot write: {exc}") from None
+        raise Fail(f"{png}: cannot write: {exc}") from None
     click.echo(f"wrote {png}")
     if not no_runs:
         _pareto_runs(run, workers, not no_progress)
@@ -232,7 +235,7 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     try:
         write_choice(path, run, decision, command)
     except OSError as exc:
-        raise _Fail(f"--out {path}: cannot write: {exc}") from None
+        raise Fail(f"--out {path}: cannot write: {exc}") from None
     r = decision.row
     click.echo(f"chosen: eval {decision.eval} (generation {int(r['generation'])}), J1 "
                f"{r['F_J1']:.6g}, J2 {r['F_J2']:.6g} deg2 s, method {method}"
@@ -245,8 +248,8 @@ def _pareto_runs(run: Any, workers: int | None, progress: bool) -> None:
     """Complete DIR/pareto (tuning.runs.write_pareto_runs) and say what was done."""
     import os
 
-    from .tuning.decision import DecisionError
-    from .tuning.runs import write_pareto_runs
+    from coland.tuning.decision import DecisionError
+    from coland.tuning.runs import write_pareto_runs
 
     try:
         scenarios = run.scenarios()

@@ -7,22 +7,22 @@ from typing import Any
 
 import click
 
-from .. import __version__
-from .cli import _Fail, _out_folder, main
+from coland import __version__
+from coland.cli.common import Fail, out_folder
 
 # --- coland fis: export, import and plot the two fuzzy inference systems ---------------------
 # (formats in coland/harness/fis_io.py and coland/harness/params.py, figures in plots.py)
 
 def _fis_params(path: Path | None) -> tuple[Any, str]:
     """The 10-vector of ``--params`` (or the default controller's) and where it came from."""
-    from .params import ParamsError, default_params, load_params
+    from coland.records.params import ParamsError, default_params, load_params
 
     if path is None:
         return default_params(), "the defaults (the shipped tuned vector)"
     try:
         x, _ = load_params(path)
     except ParamsError as exc:
-        raise _Fail(str(exc)) from None
+        raise Fail(str(exc)) from None
     return x, str(path)
 
 
@@ -30,7 +30,7 @@ _PARAMS_HELP = ("Parameter file (JSON, format coland-fuzzy-params) or a shipped 
                 "(tuned, hand-tuned); default: tuned, the default controller.")
 
 
-@main.group("fis")
+@click.group("fis")
 def fis_group() -> None:
     """Export, import and plot the two fuzzy inference systems (TVC and elevator)."""
 
@@ -50,14 +50,14 @@ def fis_export_cmd(params_path: Path | None, fmt: str, out: Path) -> None:
     The .fis files carry the exact parameters as % comment lines (MATLAB skips them), so
     `coland fis import` gives back bit-identical parameters.
     """
-    from .fis_io import export_fis
+    from coland.records.fis_io import export_fis
 
     x, _ = _fis_params(params_path)
-    _out_folder(out, "--out ")
+    out_folder(out, "--out ")
     try:
         paths = export_fis(x, out, fmt)
     except OSError as exc:
-        raise _Fail(f"--out {out}: cannot write: {exc}") from None
+        raise Fail(f"--out {out}: cannot write: {exc}") from None
     for p in paths:
         click.echo(str(p))
 
@@ -78,18 +78,18 @@ def fis_import_cmd(files: tuple[Path, ...], params_path: Path | None, out: Path 
     """
     from datetime import UTC, datetime
 
-    from ..controllers.fuzzy import spec
-    from .fis_io import FisFormatError, import_fis, read_fis
-    from .params import params_document, save_params
+    from coland.controllers.fuzzy import spec
+    from coland.records.fis_io import FisFormatError, import_fis, read_fis
+    from coland.records.params import params_document, save_params
 
     if len(files) > len(spec.SYSTEMS):
-        raise _Fail(f"expected one or two .fis files, got {len(files)}")
+        raise Fail(f"expected one or two .fis files, got {len(files)}")
     base, base_source = _fis_params(params_path)
     try:
         x = import_fis(files, base=base)
         sources = {read_fis(f)[0].name: str(f) for f in files}
     except FisFormatError as exc:
-        raise _Fail(str(exc)) from None
+        raise Fail(str(exc)) from None
     for fis in spec.SYSTEMS:
         if fis.name not in sources:
             sources[fis.name] = base_source
@@ -106,7 +106,7 @@ def fis_import_cmd(files: tuple[Path, ...], params_path: Path | None, out: Path 
     try:
         save_params(out, x, provenance)
     except OSError as exc:
-        raise _Fail(f"--out {out}: cannot write: {exc}") from None
+        raise Fail(f"--out {out}: cannot write: {exc}") from None
     click.echo(f"wrote {out}")
 
 
@@ -119,11 +119,12 @@ def fis_import_cmd(files: tuple[Path, ...], params_path: Path | None, out: Path 
 def fis_plot_cmd(params_path: Path | None, out: Path) -> None:
     """Draw the membership functions of every variable (the paper's Figure 1) and the control
     surface of both FIS: membership_<fis>.png and surface_<fis>.png."""
-    from ..controllers.fuzzy import spec
-    from .plots import membership_figure, save_figure, surface_figure
+    from coland.controllers.fuzzy import spec
+    from coland.plots.fuzzy import membership_figure, surface_figure
+    from coland.plots.style import save_figure
 
     x, _ = _fis_params(params_path)
-    _out_folder(out, "--out ")
+    out_folder(out, "--out ")
     blocks = spec.split(x[None, :])
     for fis in spec.SYSTEMS:
         block = blocks[fis.name]
@@ -134,7 +135,7 @@ def fis_plot_cmd(params_path: Path | None, out: Path) -> None:
             try:
                 save_figure(fig, path)
             except OSError as exc:
-                raise _Fail(f"--out {out}: cannot write {path.name}: {exc}") from None
+                raise Fail(f"--out {out}: cannot write {path.name}: {exc}") from None
             click.echo(str(path))
 
 # --- end of coland fis ------------------------------------------------------------------------

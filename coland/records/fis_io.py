@@ -34,10 +34,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
-from ..controllers.fuzzy import spec
-from .files import read_user_file, write_text_atomic
-from .rundir import write_json
+from coland import __version__
+from coland.controllers.fuzzy import spec
+from coland.records.files import read_user_file, write_text_atomic
+from coland.records.rundir import write_json
 
 FORMATS = ("fis", "json")
 JSON_FORMAT = "coland-fis"

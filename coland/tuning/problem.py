@@ -46,11 +46,11 @@ from typing import Any
 import numpy as np
 from pymoo.core.problem import Problem
 
-from ...controllers.fuzzy import spec
-from ..fleet import Fleet
-from ..run import run_scenario
-from ..scenario import Scenario
-from . import constraints as cons
+from coland.analysis import requirements as cons
+from coland.api import run_scenario
+from coland.controllers.fuzzy import spec
+from coland.harness.scenario import Scenario
+from coland.harness.simulator import Fleet
 
 F_FAIL = 1.0e12
 """Objective value of an evaluation whose J1 or J2 is not a finite number [deg²·s]."""

@@ -28,15 +28,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..controllers import signals as sig
-from ..controllers.base import Controller, clip_kernel
-from ..controllers.jit import kernel
-from ..controllers.trim_schedule import TrimSchedule
-from .fdm import EXTRA, Aircraft, BatchIO
-from .fdm import E as XE
-from .scenario import Scenario
-from .telemetry import EXTRA_COLUMNS, TelemetryLog
-from .termination import (
+from coland.controllers import signals as sig
+from coland.controllers.base import Controller, clip_kernel
+from coland.controllers.jit import kernel
+from coland.controllers.trim_schedule import TrimSchedule
+from coland.harness.fdm import EXTRA, Aircraft, BatchIO
+from coland.harness.fdm import E as XE
+from coland.harness.scenario import Scenario
+from coland.harness.telemetry import EXTRA_COLUMNS, TelemetryLog
+from coland.harness.termination import (
     ENVELOPE_REASONS,
     FLYING,
     TIME_LIMIT,
@@ -44,7 +44,7 @@ from .termination import (
     envelope_arrays,
     envelope_kernel,
 )
-from .trim import TrimPoint, trim_point
+from coland.harness.trim import TrimPoint, trim_point
 
 RAD2DEG = 180.0 / math.pi
 RAD2_TO_DEG2 = RAD2DEG * RAD2DEG

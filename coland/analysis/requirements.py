@@ -55,7 +55,7 @@ a 0.5° bound on θ next to a 5° bound on α would be contradictory. ḣ's "m" 
 The actuator rows bound the *deviation from trim* ("the maximum deviation of the angles of the
 elevator and thrust vector", section 2.3), the same Δδ that J1 and J2 integrate.
 
-The step-response rows (PO, SSE, TR) are the metrics of :mod:`coland.harness.metrics`: each
+The step-response rows (PO, SSE, TR) are the metrics of :mod:`coland.analysis.metrics`: each
 follower's altitude response to its consensus target. They apply only to agents that have a
 step to respond to (the metric's ``overshoot_pct`` is not None); the leader has none. A rise
 time that does not exist although there is a step (the response never came within 10 % of the
@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..metrics import LANDED
+from coland.analysis.metrics import LANDED
 
 G_FAIL = 1000.0
 """G of every column of a failed evaluation (added to the row's own positive violation)."""

@@ -54,7 +54,7 @@ evaluation), the *least-violating* evaluation — smallest Σ max(0, G) over Tab
 then lowest cost — is chosen without a flight check, with ``fallback = "no-feasible"``; both
 the provenance of the written file and the command's output say so.
 
-:func:`write_choice` writes the chosen vector with :func:`coland.harness.params.save_params`;
+:func:`write_choice` writes the chosen vector with :func:`coland.records.params.save_params`;
 the file is what ``coland run --params`` reads.
 """
 
@@ -71,10 +71,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ... import __version__
-from ..params import save_params
-from ..scenario import Scenario, ScenarioError, scenario_from_dict
-from .optimize import (
+from coland import __version__
+from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
+from coland.records.params import save_params
+from coland.tuning.optimize import (
     F_COLUMNS,
     G_COLUMNS,
     HISTORY,
@@ -305,8 +305,8 @@ def oscillating(agents: Sequence[AgentCheck], criteria: OscillationCriteria) -> 
 def check_candidate(x: np.ndarray, scenarios: Sequence[Scenario], eval_index: int = -1,
                     criteria: OscillationCriteria = OscillationCriteria()) -> CandidateCheck:
     """Fly ``x`` on ``scenarios`` (nothing written) and apply the oscillation test."""
-    from ..metrics import LANDED
-    from ..run import run_scenario
+    from coland.analysis.metrics import LANDED
+    from coland.api import run_scenario
 
     agents: list[AgentCheck] = []
     J = [0.0, 0.0]

@@ -52,12 +52,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..fleet import Fleet
-from ..run import run_scenario
-from ..rundir import PARTIAL_SUFFIX, RunDir, partial_path
-from ..scenario import Scenario
-from .decision import NO_FEASIBLE, least_violating
-from .optimize import X_COLUMNS, pareto_front
+from coland.api import run_scenario
+from coland.harness.scenario import Scenario
+from coland.harness.simulator import Fleet
+from coland.records.rundir import PARTIAL_SUFFIX, RunDir, partial_path
+from coland.tuning.decision import NO_FEASIBLE, least_violating
+from coland.tuning.optimize import X_COLUMNS, pareto_front
 
 TELEMETRY_MODES: tuple[str, ...] = ("pareto", "all", "none")
 """``coland optimize --telemetry``: Pareto members at the end (default), every evaluation as

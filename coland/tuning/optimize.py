@@ -72,13 +72,13 @@ from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-from ... import __version__
-from ...controllers.fuzzy import spec
-from ..files import write_bytes_atomic, write_text_atomic
-from ..rundir import write_json
-from ..scenario import Scenario
-from . import constraints as cons
-from .problem import OBJECTIVES, Evaluation, LandingProblem
+from coland import __version__
+from coland.analysis import requirements as cons
+from coland.controllers.fuzzy import spec
+from coland.harness.scenario import Scenario
+from coland.records.files import write_bytes_atomic, write_text_atomic
+from coland.records.rundir import write_json
+from coland.tuning.problem import OBJECTIVES, Evaluation, LandingProblem
 
 CHECKPOINT = "checkpoint.pkl"
 HISTORY = "history.csv"
@@ -175,7 +175,7 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
         OptimizeError: Invalid settings, workers, telemetry or folder; a Dask scheduler that
             cannot be reached (checked before the folder is made).
     """
-    from .runs import check_telemetry
+    from coland.tuning.runs import check_telemetry
 
     settings.check()
     try:
@@ -263,7 +263,7 @@ def _start(problem: LandingProblem) -> None:
 
 def _state_telemetry(state: dict[str, Any], folder: Path) -> str:
     """The run's telemetry setting (default ``"pareto"``: state files from before it)."""
-    from .runs import DEFAULT_TELEMETRY, check_telemetry
+    from coland.tuning.runs import DEFAULT_TELEMETRY, check_telemetry
 
     state.setdefault("telemetry", DEFAULT_TELEMETRY)
     try:
@@ -299,7 +299,7 @@ def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[
            target: int, progress: bool) -> OptimizeResult:
     """Step ``algorithm`` to ``target`` generations, recording each one; then the Pareto set
     and (telemetry ``pareto``/``all``) its run folders."""
-    from .runs import EVALS_DIR, Writer, WriteReport
+    from coland.tuning.runs import EVALS_DIR, Writer, WriteReport
 
     mode = _state_telemetry(state, folder)
     eval_runs = (WriteReport(root=folder / EVALS_DIR, noun="evaluation(s) this call")
@@ -315,7 +315,7 @@ def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[
         write_json(state, folder / STATE)
         pareto_runs = None
         if mode != "none":
-            from .runs import write_pareto_runs
+            from coland.tuning.runs import write_pareto_runs
 
             pareto_runs = write_pareto_runs(folder, history, problem.scenarios,
                                             progress=progress, writer=writer)
@@ -331,7 +331,7 @@ def _generations(algorithm: NSGA2, problem: LandingProblem, folder: Path,
     append the history, checkpoint. Returns the generations done."""
     from tqdm import tqdm
 
-    from .runs import eval_jobs
+    from coland.tuning.runs import eval_jobs
 
     done = state["generations_done"]
     state["backend"] = {"dask": problem.dask, "workers": problem.workers}

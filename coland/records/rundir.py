@@ -14,7 +14,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
 
-from .files import write_text_atomic
+from coland.records.files import write_text_atomic
 
 PARTIAL_SUFFIX = ".partial"
 

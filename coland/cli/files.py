@@ -8,8 +8,8 @@ from typing import Any
 
 import click
 
-from .cli import _Fail, _out_folder, format_summary, main
-from .scenario import ScenarioError
+from coland.cli.common import Fail, format_summary, out_folder
+from coland.harness.scenario import ScenarioError
 
 # --- coland plot / replay and compare --plot: figures and metrics again, from the files ------
 # A run folder's telemetry.csv is its one record: these commands read it (and the scenario in
@@ -19,18 +19,18 @@ def _run_files(target: Path, allow_csv: bool) -> tuple[Path, Path]:
     """The telemetry CSV and manifest of a run folder (or, if allowed, of a CSV file)."""
     if not target.exists():
         what = "run folder or telemetry CSV" if allow_csv else "run folder"
-        raise _Fail(f"{target}: no such {what}")
+        raise Fail(f"{target}: no such {what}")
     if target.is_dir():
         csv = target / "telemetry.csv"
         if not csv.is_file():
-            raise _Fail(f"{target}: no telemetry.csv (not a coland run folder)")
+            raise Fail(f"{target}: no telemetry.csv (not a coland run folder)")
     elif allow_csv:
         csv = target
     else:
-        raise _Fail(f"{target}: is a file, expected a run folder")
+        raise Fail(f"{target}: is a file, expected a run folder")
     manifest = csv.parent / "manifest.json"
     if not manifest.is_file():
-        raise _Fail(f"{csv}: no manifest.json next to it (it holds the scenario the run was "
+        raise Fail(f"{csv}: no manifest.json next to it (it holds the scenario the run was "
                     "flown with, which the metrics and figures need)")
     return csv, manifest
 
@@ -39,33 +39,33 @@ def _load_run(csv: Path, manifest: Path) -> tuple[Any, Any]:
     """The telemetry table of ``csv`` and the scenario recorded in ``manifest``."""
     import json
 
-    from .scenario import scenario_from_dict
-    from .telemetry import TelemetryError, read_telemetry
+    from coland.harness.scenario import scenario_from_dict
+    from coland.records.telemetry_csv import TelemetryError, read_telemetry
 
     try:
         doc = json.loads(manifest.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise _Fail(f"{manifest}: cannot be read as JSON: {exc}") from None
+        raise Fail(f"{manifest}: cannot be read as JSON: {exc}") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict):
-        raise _Fail(f"{manifest}: expected an object with a 'scenario' object, found none")
+        raise Fail(f"{manifest}: expected an object with a 'scenario' object, found none")
     try:
         sc = scenario_from_dict(doc["scenario"], source=f"{manifest}: scenario")
         df = read_telemetry(csv)
     except (ScenarioError, TelemetryError) as exc:
-        raise _Fail(str(exc)) from None
+        raise Fail(str(exc)) from None
     except OSError as exc:
-        raise _Fail(f"{csv}: cannot be read: {exc}") from None
+        raise Fail(f"{csv}: cannot be read: {exc}") from None
     return df, sc
 
 
 def _write_run_figures(df: Any, sc: Any, folder: Path) -> list[Path]:
-    from .run import write_figures
+    from coland.api import write_figures
 
-    _out_folder(folder)
+    out_folder(folder)
     try:
         return write_figures(df, sc, folder)
     except OSError as exc:
-        raise _Fail(f"{folder}: cannot write the figures: {exc}") from None
+        raise Fail(f"{folder}: cannot write the figures: {exc}") from None
 
 
 def _leaves(obj: Any, path: str = "") -> dict[str, Any]:
@@ -97,7 +97,7 @@ def metrics_diff(recorded: dict[str, Any], replayed: dict[str, Any]) -> list[str
     return lines
 
 
-@main.command("plot")
+@click.command("plot")
 @click.argument("run_dir", type=click.Path(path_type=Path))
 @click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Folder for the PNG files (default: RUN_DIR/figures; files are replaced).")
@@ -113,7 +113,7 @@ def plot_cmd(run_dir: Path, out: Path | None) -> None:
         click.echo(str(path))
 
 
-@main.command("replay")
+@click.command("replay")
 @click.argument("target", metavar="RUN_DIR_OR_CSV", type=click.Path(path_type=Path))
 @click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Folder for metrics.json and figures/ (default: replay/ in the run folder).")
@@ -126,21 +126,21 @@ def replay_cmd(target: Path, out: Path | None) -> None:
     """
     import json
 
-    from .run import metrics_for
-    from .rundir import write_json
+    from coland.api import metrics_for
+    from coland.records.rundir import write_json
 
     csv, manifest = _run_files(target, allow_csv=True)
     df, sc = _load_run(csv, manifest)
     try:  # the JSON form, as metrics.json holds it: tuples become lists
         metrics = json.loads(json.dumps(metrics_for(df, sc), allow_nan=False))
     except ValueError as exc:
-        raise _Fail(f"{csv}: cannot compute metrics: {exc}") from None
+        raise Fail(f"{csv}: cannot compute metrics: {exc}") from None
     folder = out if out is not None else csv.parent / "replay"
-    _out_folder(folder)
+    out_folder(folder)
     try:
         write_json(metrics, folder / "metrics.json")
     except OSError as exc:
-        raise _Fail(f"{folder}: cannot write metrics.json: {exc}") from None
+        raise Fail(f"{folder}: cannot write metrics.json: {exc}") from None
     figures = _write_run_figures(df, sc, folder / "figures")
     click.echo(f"replay of {csv}: scenario {sc.name}, {df['agent'].nunique()} agents, "
                f"{len(df)} rows")
@@ -154,7 +154,7 @@ def replay_cmd(target: Path, out: Path | None) -> None:
     try:
         recorded = json.loads(recorded_path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise _Fail(f"{recorded_path}: cannot be read as JSON: {exc}") from None
+        raise Fail(f"{recorded_path}: cannot be read as JSON: {exc}") from None
     diff = metrics_diff(recorded, metrics)
     if not diff:
         click.echo(f"metrics: identical to {recorded_path}")
@@ -168,7 +168,7 @@ def replay_cmd(target: Path, out: Path | None) -> None:
 def _compare_telemetry(runs: tuple[Path, ...]) -> list[tuple[str, Any]]:
     """``(label, telemetry table)`` of each run folder; labels are the folder names, or the
     paths as given when two folders share a name."""
-    from .telemetry import TelemetryError, read_telemetry
+    from coland.records.telemetry_csv import TelemetryError, read_telemetry
 
     names = [Path(r).name for r in runs]
     unique = len(set(names)) == len(names)
@@ -176,27 +176,28 @@ def _compare_telemetry(runs: tuple[Path, ...]) -> list[tuple[str, Any]]:
     for r, name in zip(runs, names, strict=True):
         csv = Path(r) / "telemetry.csv"
         if not csv.is_file():
-            raise _Fail(f"{r}: no telemetry.csv (needed by --plot)")
+            raise Fail(f"{r}: no telemetry.csv (needed by --plot)")
         try:
             tables.append((name if unique else str(r), read_telemetry(csv)))
         except TelemetryError as exc:
-            raise _Fail(str(exc)) from None
+            raise Fail(str(exc)) from None
         except OSError as exc:
-            raise _Fail(f"{csv}: cannot be read: {exc}") from None
+            raise Fail(f"{csv}: cannot be read: {exc}") from None
     return tables
 
 
 def _write_compare_plot(tables: list[tuple[str, Any]], path: Path) -> None:
-    from .plots import compare_figure, save_figure
+    from coland.plots.compare import compare_figure
+    from coland.plots.style import save_figure
 
     try:
         fig = compare_figure(tables)
     except ValueError as exc:
-        raise _Fail(f"--plot: {exc}") from None
+        raise Fail(f"--plot: {exc}") from None
     try:
         save_figure(fig, path, dpi=150)
     except OSError as exc:
-        raise _Fail(f"--plot {path}: cannot write: {exc}") from None
+        raise Fail(f"--plot {path}: cannot write: {exc}") from None
     click.echo(f"wrote {path}")
 
 # --- end of coland plot / replay / compare --plot ---------------------------------------------

@@ -32,9 +32,9 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers.fuzzy import spec
-from .files import read_user_file
-from .rundir import write_json
+from coland.controllers.fuzzy import spec
+from coland.records.files import read_user_file
+from coland.records.rundir import write_json
 
 FORMAT = "coland-fuzzy-params"
 VERSION = 1

@@ -5,7 +5,7 @@ Columns: the run, its longitudinal controller, whether all agents landed, fleet 
 touchdown spread (s), the largest touchdown sink rate (m/s), and the worst consensus step
 response over agents: overshoot (%) and rise time (s) (Table 2's PO and TR; "-" without a
 step), and the run against the paper's Table 2 as the optimiser judges it
-(:func:`coland.harness.tuning.constraints.assess` on the run's telemetry and metrics): ``ok``,
+(:func:`coland.analysis.requirements.assess` on the run's telemetry and metrics): ``ok``,
 the violated rows, or why the flight failed. ``format_table`` prints plain text or a Markdown
 table (for the README).
 """
@@ -67,8 +67,8 @@ def summarize(run_dir: Path) -> dict[str, Any]:
 
 def _table2(run_dir: Path, metrics: dict[str, Any]) -> str:
     """``ok``, ``violated: <rows>`` or the failure, from the run's telemetry and metrics."""
-    from .telemetry import TelemetryError, read_telemetry
-    from .tuning.constraints import assess
+    from coland.analysis.requirements import assess
+    from coland.records.telemetry_csv import TelemetryError, read_telemetry
 
     try:
         df = read_telemetry(run_dir / "telemetry.csv")

@@ -8,7 +8,7 @@
 A run folder holds ``figures/`` (drawn from the telemetry), ``telemetry.csv`` (long format,
 one row per agent per logged tick), ``manifest.json`` (the scenario as resolved, seed, versions,
 git commit, wall time, termination reasons, trim points) and ``metrics.json``
-(:func:`coland.harness.metrics.compute_metrics` of the telemetry table, so a replay of the CSV
+(:func:`coland.analysis.metrics.compute_metrics` of the telemetry table, so a replay of the CSV
 gives the same numbers). It is written as ``<name>.partial`` and renamed when complete
 (:class:`.rundir.RunDir`).
 """
@@ -29,13 +29,14 @@ import jsbsim
 import numpy as np
 import pandas as pd
 
-from .. import __version__
-from .fleet import Fleet, Outcome, fly
-from .metrics import compute_metrics
-from .rundir import RunDir, default_run_dir, partial_path, write_json
-from .scenario import Scenario, ScenarioError, load_scenario, params_from_vector
-from .stack import build_stack
-from .telemetry import EXTRA_COLUMNS, TelemetryLog, write_csv
+from coland import __version__
+from coland.analysis.metrics import compute_metrics
+from coland.harness.scenario import Scenario, ScenarioError, load_scenario, params_from_vector
+from coland.harness.simulator import Fleet, Outcome, fly
+from coland.harness.stack import build_stack
+from coland.harness.telemetry import EXTRA_COLUMNS, TelemetryLog
+from coland.records.rundir import RunDir, default_run_dir, partial_path, write_json
+from coland.records.telemetry_csv import write_csv
 
 DEFAULT_RUNS_ROOT = Path("runs")
 
@@ -143,12 +144,8 @@ def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
     Returns:
         The paths written, in that order.
     """
-    from .plots import (  # matplotlib only when drawing
-        actuators_figure,
-        save_figure,
-        states_figure,
-        trajectory_figure,
-    )
+    from coland.plots.flight import actuators_figure, states_figure, trajectory_figure
+    from coland.plots.style import save_figure
 
     folder.mkdir(parents=True, exist_ok=True)
     title = f"{sc.name}: {sc.description}" if sc.description else sc.name

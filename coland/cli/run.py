@@ -1,0 +1,99 @@
+"""``coland run``, ``coland compare`` and ``coland trim``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from coland.cli.common import Fail, finite, format_summary
+from coland.cli.files import _compare_telemetry, _write_compare_plot
+from coland.harness.scenario import ScenarioError
+
+
+@click.command("run")
+@click.argument("scenario")
+@click.option("--out", type=click.Path(path_type=Path), default=None,
+              help="Run folder to create (default: runs/<UTC stamp>-<scenario>).")
+@click.option("--controller", type=str, default=None,
+              help="Longitudinal controller (overrides the scenario): fuzzy or pid.")
+@click.option("--params", "params_file", type=click.Path(path_type=Path), default=None,
+              help="Fuzzy parameter file (JSON, see `coland fis`) or a shipped name: tuned "
+                   "(the NSGA-II result, the default controller), hand-tuned. Flies the fuzzy "
+                   "allocator.")
+@click.option("--duration", "duration_s", type=float, default=None, callback=finite,
+              help="Simulated time limit [s] (overrides the scenario).")
+@click.option("--rate", "rate_hz", type=int, default=None,
+              help="Base simulation rate [Hz] (overrides the scenario).")
+@click.option("--no-figures", is_flag=True, help="Do not draw figures into the run folder.")
+def run_cmd(scenario: str, out: Path | None, controller: str | None, params_file: Path | None,
+            duration_s: float | None, rate_hz: int | None, no_figures: bool) -> None:
+    """Fly SCENARIO (a .toml file, or a shipped name: scenario1, scenario2).
+
+    Writes telemetry.csv, manifest.json, metrics.json and figures/ into the run folder, prints
+    the folder and a summary table.
+    """
+    from coland.api import run_scenario
+    from coland.records.params import ParamsError, load_params
+
+    try:
+        params = load_params(params_file)[0] if params_file is not None else None
+        result = run_scenario(scenario, out=out, controller=controller, duration_s=duration_s,
+                              rate_hz=rate_hz, params=params, figures=not no_figures)
+    except (ScenarioError, FileExistsError, ParamsError) as exc:
+        raise Fail(str(exc)) from None
+    click.echo(f"run folder: {result.run_dir}")
+    click.echo(format_summary(result.metrics))
+
+
+@click.command("compare")
+@click.argument("runs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--markdown", is_flag=True, help="Print a Markdown table.")
+@click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None,
+              help="Also draw the runs overlaid (altitude, fleet effort) into this .png file.")
+def compare_cmd(runs: tuple[Path, ...], markdown: bool, plot_path: Path | None) -> None:
+    """Compare the headline metrics of several RUNS (run folders), one row each."""
+    from coland.analysis.compare import CompareError, format_table, summarize
+
+    try:
+        rows = [summarize(Path(r)) for r in runs]
+    except CompareError as exc:
+        raise Fail(str(exc)) from None
+    if plot_path is not None and plot_path.suffix.lower() != ".png":
+        raise Fail(f"--plot {plot_path}: expected a .png file name")
+    tables = _compare_telemetry(runs) if plot_path is not None else None
+    click.echo(format_table(rows, markdown=markdown))
+    if plot_path is not None and tables is not None:
+        _write_compare_plot(tables, plot_path)
+
+
+@click.command("trim")
+@click.option("--altitude", "altitudes", type=float, multiple=True, callback=finite,
+              help="Height above the ground [m]; repeat for several (default 460 510 560).")
+@click.option("--speed", "speed_mps", type=float, default=46.0, show_default=True,
+              callback=finite, help="True airspeed [m/s].")
+@click.option("--gamma", "gamma_deg", type=float, default=-3.0, show_default=True,
+              callback=finite, help="Flight-path angle [deg].")
+@click.option("--aircraft", default="aerosonde_tvc", show_default=True, help="Aircraft name.")
+def trim_cmd(altitudes: tuple[float, ...], speed_mps: float, gamma_deg: float,
+             aircraft: str) -> None:
+    """Print JSBSim's trim (alpha, theta, elevator, throttle, thrust) at each altitude."""
+    from coland.harness.fdm import AircraftNotFoundError
+    from coland.harness.trim import TrimError, trim_table
+
+    alts = list(altitudes) or [460.0, 510.0, 560.0]
+    for h in alts:
+        if h <= 0:
+            raise Fail(f"--altitude: must be > 0 (got {h})")
+    if speed_mps <= 0:
+        raise Fail(f"--speed: must be > 0 (got {speed_mps})")
+    try:
+        table = trim_table(aircraft, alts, speed_mps, gamma_deg)
+    except (AircraftNotFoundError, TrimError) as exc:
+        raise Fail(str(exc)) from None
+    click.echo(f"trim of {aircraft} at V = {speed_mps:g} m/s, gamma = {gamma_deg:g} deg")
+    click.echo(f"{'h [m]':>8} {'alpha [deg]':>12} {'theta [deg]':>12} {'elevator [deg]':>15} "
+               f"{'throttle':>9} {'thrust [N]':>11}")
+    for tp in table:
+        click.echo(f"{tp.altitude_m:8.1f} {tp.alpha_deg:12.3f} {tp.theta_deg:12.3f} "
+                   f"{tp.elevator_deg:15.3f} {tp.throttle:9.4f} {tp.thrust_n:11.3f}")

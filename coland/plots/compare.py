@@ -1,0 +1,59 @@
+"""Several runs overlaid (``coland compare --plot``): altitude and fleet effort."""
+
+from __future__ import annotations
+
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from coland.plots.style import (  # the package-private helpers
+    _RUN_STYLES,
+    PAPER_WIDTH_IN,
+    _agents,
+    _figure_legend,
+    _fleet_effort,
+    _panel,
+    _suptitle,
+    agent_colors,
+    plt,
+)
+
+
+def compare_figure(runs: list[tuple[str, pd.DataFrame]], title: str = "") -> Figure:
+    """Several runs overlaid: altitude per agent and the fleet's total effort, against time.
+
+    Colour = agent (as in the other figures), line style and width = run (later runs are
+    drawn thinner on top, so runs that coincide stay visible). Panel (b) is
+    Σ_agents (J1_cum + J2_cum): an agent that has stopped keeps its final effort.
+
+    Args:
+        runs: ``(label, telemetry table)`` per run, drawn in this order.
+        title: Figure title.
+
+    Raises:
+        ValueError: If ``runs`` is empty or has more runs than there are line styles.
+    """
+    if not runs:
+        raise ValueError("compare_figure: expected at least one run, got none")
+    if len(runs) > len(_RUN_STYLES):
+        raise ValueError(f"compare_figure: at most {len(_RUN_STYLES)} runs can be told apart "
+                         f"by line style, got {len(runs)}")
+    agents = list(dict.fromkeys(a for _, df in runs for a in _agents(df)))
+    colors = agent_colors(agents)
+    fig, (ax_h, ax_j) = plt.subplots(1, 2, figsize=(PAPER_WIDTH_IN, 3.4), layout="constrained")
+    run_handles = []
+    for k, ((label, df), ls) in enumerate(zip(runs, _RUN_STYLES, strict=False)):
+        lw = max(1.8 - 0.3 * k, 0.7)  # later runs thinner: coinciding runs stay visible
+        for agent, d in df.groupby("agent", sort=False):
+            ax_h.plot(d["time_s"], d["h_m"], lw=lw, ls=ls, color=colors[str(agent)])
+        t, total = _fleet_effort(df)
+        ax_j.plot(t, total, lw=lw, ls=ls, color="0.15")
+        run_handles.append(Line2D([], [], color="0.15", lw=lw, ls=ls, label=label))
+    _panel(ax_h, "a", "altitude", "time [s]", "altitude h [m]")
+    _panel(ax_j, "b", "fleet control effort", "time [s]",
+           r"$\Sigma\,(J_1 + J_2)$ [deg$^2\!\cdot$s]")
+    ax_h.set_ylim(bottom=0.0)
+    agent_handles = [Line2D([], [], color=colors[a], lw=1.4, label=a) for a in agents]
+    _figure_legend(fig, agent_handles + run_handles)
+    _suptitle(fig, title)
+    return fig
