@@ -6,7 +6,13 @@
 (c) the closed-loop ratio of bench_closed_loop.py with the fuzzy allocator flying
     (goal: <= 1.5), and with the PID baseline for reference.
 
-    python bench/bench_fuzzy.py [--repeat 5] [--skfuzzy-calls 20]
+For (a) both engines are timed the same way: ``--repeat`` batches of ``--calls`` calls, one call
+= both FIS for 3 agents, every call on a fresh input set drawn from one seeded generator (the
+same sequence for both engines, none seen before, the warm-up included), best batch mean.
+``ControlSystemSimulation`` caches the outputs of inputs it has seen, so a repeated input
+would time a dictionary lookup instead of an inference.
+
+    python bench/bench_fuzzy.py [--repeat 5] [--calls 10]
 """
 
 from __future__ import annotations
@@ -35,11 +41,23 @@ def best_of(fn, repeat: int, inner: int) -> float:
     return best
 
 
+def best_of_inputs(fn, batches) -> float:
+    """Best (least disturbed) mean time per call [s] of ``fn(a, b)`` over the batches of input
+    pairs ``batches`` (one call per pair; the same statistic as :func:`best_of`)."""
+    best = float("inf")
+    for batch in batches:
+        t0 = time.perf_counter()
+        for a, b in batch:
+            fn(a, b)
+        best = min(best, (time.perf_counter() - t0) / len(batch))
+    return best
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--skfuzzy-calls", type=int, default=10,
-                    help="scikit-fuzzy evaluations timed (each is one agent, one FIS)")
+    ap.add_argument("--calls", type=int, default=10,
+                    help="calls per batch for both engines (one call = both FIS, 3 agents)")
     ap.add_argument("--duration", type=float, default=60.0)
     args = ap.parse_args()
     rng = np.random.default_rng(0)
@@ -48,28 +66,41 @@ def main() -> None:
     tvc = spec.sample(spec.TVC, blocks["tvc"])
     ele = spec.sample(spec.ELEVATOR, blocks["elevator"])
     both = spec.stack(tvc, ele)
-    rows = np.array([0] * n + [1] * n, dtype=np.int64)
-    x1 = rng.uniform(-1.0, 1.0, 2 * n)
-    x2 = rng.uniform(-1.0, 1.0, 2 * n)
+    rows = np.array([0] * n + [1] * n, dtype=np.int64)  # input j uses FIS rows[j] (0 TVC, 1 ele)
+    # one fresh input set per call, the warm-up call first: (1 + repeat * calls, 2, 2n)
+    x = rng.uniform(-1.0, 1.0, (1 + args.repeat * args.calls, 2, 2 * n))
+    for f in (0, 1):  # no (FIS, x1, x2) pair twice: every timed call misses skfuzzy's cache
+        pairs = x[:, :, rows == f].transpose(0, 2, 1).reshape(-1, 2)
+        assert len(np.unique(pairs, axis=0)) == len(pairs)
+    warm = (x[0, 0], x[0, 1])
+    batches = [[(x[k, 0], x[k, 1]) for k in range(1 + b * args.calls, 1 + (b + 1) * args.calls)]
+               for b in range(args.repeat)]
+
     out = np.empty(2 * n)
-    engine.evaluate(both, x1, x2, out, rows)  # compile / warm up
-    fast = best_of(lambda: engine.evaluate(both, x1, x2, out, rows), args.repeat, 2000)
+    engine.evaluate(both, *warm, out, rows)  # compile / warm up
+    fast = best_of_inputs(lambda a, b: engine.evaluate(both, a, b, out, rows), batches)
 
     # scikit-fuzzy, plain ControlSystemSimulation (stock rule ordering), same sets and inputs
     from skfuzzy import control as ctrl
 
     sims = [(ctrl.ControlSystemSimulation(reference.build_system(s, 0)), s.fis)
-             for s in (tvc, ele)]
-    k = 0
-    t0 = time.perf_counter()
-    for _ in range(args.skfuzzy_calls):
-        sim, fis = sims[k % 2]
-        sim.input[fis.inputs[0]] = x1[k % (2 * n)]
-        sim.input[fis.inputs[1]] = x2[k % (2 * n)]
-        sim.compute()
-        k += 1
-    sk_one = (time.perf_counter() - t0) / args.skfuzzy_calls
-    sk = sk_one * 2 * n  # both FIS for 3 agents
+            for s in (tvc, ele)]
+    sk_out: list[float] = []
+
+    def skfuzzy_call(a: np.ndarray, b: np.ndarray) -> None:
+        for j in range(2 * n):
+            sim, fis = sims[rows[j]]
+            sim.input[fis.inputs[0]] = a[j]
+            sim.input[fis.inputs[1]] = b[j]
+            sim.compute()
+            sk_out.append(sim.output[fis.output])
+
+    skfuzzy_call(*warm)  # warm up, as the fast engine
+    sk = best_of_inputs(skfuzzy_call, batches)  # both FIS for 3 agents
+    sk_one = sk / (2 * n)
+    # both engines computed the same thing (the fast engine matches skfuzzy to 1e-9)
+    fast_out = [engine.evaluate(both, a, b, None, rows) for a, b in [warm, *sum(batches, [])]]
+    max_diff = float(np.max(np.abs(np.concatenate(fast_out) - np.array(sk_out))))
 
     sc = load_scenario("scenario1").replace(duration_s=args.duration)
     fleet = Fleet(sc.aircraft, n, sc.dt_s)
@@ -94,6 +125,8 @@ def main() -> None:
         ratios[name] = statistics.median(cl) / statistics.median(br)
 
     print(f"both FIS, {n} agents, {tvc.uo.shape[1]}-point output universes:")
+    print(f"  {args.repeat} batches of {args.calls} calls, each on a fresh input set, best batch "
+          f"mean; |fast - skfuzzy| <= {max_diff:.1e}")
     print(f"  fast engine            {fast * 1e6:10.2f} us")
     print(f"  scikit-fuzzy           {sk * 1e6:10.0f} us  ({sk_one * 1e3:.1f} ms per compute)")
     print(f"(a) skfuzzy / fast       {sk / fast:10.0f} x   (goal >= 1000)")
