@@ -12,6 +12,13 @@ Determinism (measured on jsbsim 1.3.3, recorded here because the harness depends
   actuator pass its input straight through, so a run starts with the surfaces at trim.
 
 With these rules a reused instance flies bit-identically to a fresh one.
+
+The time step is part of the model: JSBSim's FCS components (integrators, actuator lag filters
+and rate limits) take the channel's time step when the model is *loaded*, so a later ``set_dt``
+moves the rigid body at the new step while every FCS component keeps the old one (the default
+1/120 s): at 240 Hz servos ran twice as fast in simulated time and J1/J2 came out doubled.
+:func:`new_fdm` therefore sets the step before ``load_model``, an FGFDMExec is never given
+another step afterwards, and an :class:`Aircraft` flies at the one step it was built with.
 """
 
 from __future__ import annotations
@@ -85,17 +92,34 @@ def available_aircraft() -> list[str]:
     return sorted(p.name for p in root.iterdir() if (p / f"{p.name}.xml").is_file())
 
 
-def new_fdm(aircraft: str, dt_s: float) -> jsbsim.FGFDMExec:
-    """A fresh FGFDMExec with ``aircraft`` loaded, output disabled, time step ``dt_s``."""
+def aircraft_file(aircraft: str) -> Path:
+    """The JSBSim definition file of a shipped aircraft."""
     if aircraft not in available_aircraft():
         raise AircraftNotFoundError(
             f"unknown aircraft {aircraft!r} (available: {', '.join(available_aircraft())})")
+    return AIRCRAFT_ROOT / "aircraft" / aircraft / f"{aircraft}.xml"
+
+
+def new_fdm(aircraft: str, dt_s: float) -> jsbsim.FGFDMExec:
+    """A fresh FGFDMExec with ``aircraft`` loaded, output disabled, time step ``dt_s``.
+
+    The step is set *before* the model is loaded, because the FCS components take it at load
+    (see the module note); never call ``set_dt`` on the result: build a new FDM instead.
+    """
+    if aircraft not in available_aircraft():
+        raise AircraftNotFoundError(
+            f"unknown aircraft {aircraft!r} (available: {', '.join(available_aircraft())})")
+    if not dt_s > 0.0:
+        raise ValueError(f"time step must be positive, got {dt_s!r} s")
     fdm = jsbsim.FGFDMExec(str(AIRCRAFT_ROOT), None)
     fdm.set_debug_level(0)
     fdm.set_aircraft_path("aircraft")
+    fdm.set_dt(dt_s)  # before load_model: the FCS components read it there
     if not fdm.load_model(aircraft):
         raise AircraftNotFoundError(f"JSBSim could not load aircraft {aircraft!r}")
-    fdm.set_dt(dt_s)
+    if fdm.get_delta_t() != dt_s:  # loading must not have replaced the step
+        raise RuntimeError(f"JSBSim changed the time step from {dt_s} to {fdm.get_delta_t()} s "
+                           f"while loading {aircraft!r}")
     return fdm
 
 
@@ -129,10 +153,16 @@ class Aircraft:
 
     def __init__(self, aircraft: str, dt_s: float) -> None:
         self.aircraft = aircraft
-        self.dt_s = dt_s
+        self._dt_s = dt_s
         self._fdm: jsbsim.FGFDMExec | None = None
         self._ic_key: tuple | None = None
         self._offset = np.zeros(len(sig.STATE))
+
+    @property
+    def dt_s(self) -> float:
+        """The time step [s], fixed at construction: every FGFDMExec of this agent is loaded
+        with it (the FCS takes its step at load), so another step needs another ``Aircraft``."""
+        return self._dt_s
 
     def reset(self, ic_key: tuple, ic: dict[str, float], x0_m: float, y0_m: float,
               trim_commands: np.ndarray, seed: int) -> None:
@@ -141,7 +171,7 @@ class Aircraft:
         ``ic_key`` identifies the IC; the same key reuses the FGFDMExec, another builds a new one.
         """
         if self._fdm is None or ic_key != self._ic_key:
-            self._fdm = new_fdm(self.aircraft, self.dt_s)
+            self._fdm = new_fdm(self.aircraft, self._dt_s)
             write_ic(self._fdm, **ic)
             self._ic_key = ic_key
             pm = self._fdm.get_property_manager()
