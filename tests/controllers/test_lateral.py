@@ -1,0 +1,246 @@
+"""The lateral-directional hold (``coland.controllers.lateral``) against its formulas:
+
+    ψ_cmd = ψ_ref + clip(k_y (y_ref − y), ±20°)
+    φ_cmd = clip(k_ψ wrap(ψ_cmd − ψ), ±phi_cmd_limit)       wrap to [−π, π)
+    δa    = trim_a + k_φ (φ_cmd − φ) − k_p p               (δa > 0 rolls right)
+    δr    = trim_r + k_r r                                 (Cnδr < 0: δr > 0 yaws the nose left)
+
+Frame: x north, y east (JSBSim ``from-start-neu``), ψ from north, positive to the right. On a
+lane along +x (ψ_ref = 0, the paper's scenarios) y > y_ref is right of the lane. Expected values
+are hand-computed; the kernel does the same few double operations on values of order 1, so
+ATOL = 1e-12.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from coland.controllers import signals as sig
+from coland.controllers.lateral import LateralHold
+
+ATOL = 1e-12
+DEG = math.radians(1.0)
+# not the defaults (all ones would hide a gain mix-up); the limit is the shipped 15°
+GAINS = dict(k_phi=1.5, k_p_s=0.2, k_psi=0.8, k_y_radpm=0.002, k_r_s=0.1, phi_cmd_limit_deg=15.0)
+PHI_LIM = math.radians(15.0)
+PSI_OFF_LIM = math.radians(20.0)
+
+
+def controller(n: int = 1, trim_a=0.0, trim_r=0.0, **gains) -> LateralHold:
+    c = LateralHold(**{**GAINS, **gains})
+    t = np.zeros((n, len(sig.CMD)))
+    t[:, sig.AILERON] = trim_a
+    t[:, sig.RUDDER] = trim_r
+    c.reset(t)
+    return c
+
+
+def on_lane(n: int = 1, psi_ref: float = 0.0, y_ref: float = 0.0):
+    """Wings level on the lane, on its heading, no rates."""
+    X = np.zeros((n, len(sig.STATE)))
+    R = np.zeros((n, len(sig.REF)))
+    X[:, sig.PSI] = R[:, sig.PSI_REF] = psi_ref
+    X[:, sig.Y_] = R[:, sig.Y_REF] = y_ref
+    X[:, sig.V] = 46.0
+    return X, R
+
+
+def step(c: LateralHold, X, R) -> tuple[np.ndarray, np.ndarray]:
+    U = np.full((len(X), len(sig.CMD)), np.nan)
+    c.step(X, R, U, 0.025)
+    return U[:, sig.AILERON], U[:, sig.RUDDER]
+
+
+def test_on_the_lane_holds_each_agents_trim():
+    c = controller(3, trim_a=np.array([0.01, 0.0, -0.02]), trim_r=np.array([0.0, 0.03, -0.01]))
+    X, R = on_lane(3, psi_ref=math.radians(30.0), y_ref=-12.0)
+    a, r = step(c, X, R)
+    assert a.tolist() == [0.01, 0.0, -0.02]
+    assert r.tolist() == [0.0, 0.03, -0.01]
+
+
+@pytest.mark.parametrize("phi_deg", [-10.0, -2.0, 3.0, 12.0])
+def test_wings_level(phi_deg):
+    """Banked right (φ > 0) on heading and lane: φ_cmd = 0, δa = −k_φ φ (rolls left back to
+    level); banked left → rolls right."""
+    c = controller()
+    X, R = on_lane()
+    X[0, sig.PHI] = phi_deg * DEG
+    a, _ = step(c, X, R)
+    assert a[0] == pytest.approx(-GAINS["k_phi"] * phi_deg * DEG, abs=ATOL)
+    assert np.sign(a[0]) == -np.sign(phi_deg)
+
+
+@pytest.mark.parametrize("p", [-0.5, 0.2])
+def test_roll_rate_damping(p):
+    """δa = −k_p p: a right roll rate gets left aileron."""
+    c = controller()
+    X, R = on_lane()
+    X[0, sig.P] = p
+    a, _ = step(c, X, R)
+    assert a[0] == pytest.approx(-GAINS["k_p_s"] * p, abs=ATOL)
+
+
+@pytest.mark.parametrize("dpsi_deg", [-15.0, -5.0, 5.0, 15.0])
+def test_heading_hold(dpsi_deg):
+    """Nose left of the reference heading (ψ = ψ_ref − Δ, Δ > 0): φ_cmd = k_ψ Δ (below the
+    15° limit here), δa = k_φ k_ψ Δ > 0: bank right to turn back; nose right → bank left."""
+    c = controller()
+    X, R = on_lane(psi_ref=math.radians(40.0))
+    X[0, sig.PSI] -= dpsi_deg * DEG
+    a, _ = step(c, X, R)
+    assert abs(GAINS["k_psi"] * dpsi_deg * DEG) < PHI_LIM
+    assert a[0] == pytest.approx(GAINS["k_phi"] * GAINS["k_psi"] * dpsi_deg * DEG, abs=ATOL)
+    assert np.sign(a[0]) == np.sign(dpsi_deg)
+
+
+@pytest.mark.parametrize("dpsi_deg", [-170.0, -60.0, -19.0, 19.0, 60.0, 170.0])
+def test_roll_command_limit(dpsi_deg):
+    """k_ψ Δψ beyond ±15° (0.8 · 19° = 15.2°) commands exactly ±15° of bank: δa = ±k_φ·15°,
+    and an aircraft already banked at the limit gets no aileron."""
+    c = controller()
+    X, R = on_lane()
+    X[0, sig.PSI] = -dpsi_deg * DEG
+    a, _ = step(c, X, R)
+    assert a[0] == pytest.approx(math.copysign(GAINS["k_phi"] * PHI_LIM, dpsi_deg), abs=ATOL)
+    X[0, sig.PHI] = math.copysign(PHI_LIM, dpsi_deg)
+    a, _ = step(c, X, R)
+    assert a[0] == pytest.approx(0.0, abs=ATOL)
+
+
+@pytest.mark.parametrize("psi_ref_deg, psi_deg, err_deg", [
+    (0.0, 350.0, 10.0),  # 10° left of north, reported as 350°: turn right by 10°, not left 350°
+    (0.0, -350.0, -10.0),
+    (179.0, -179.0, -2.0),  # across ±180°: 2° to the left
+    (-179.0, 179.0, 2.0),
+    (90.0, 90.0 + 360.0 + 5.0, -5.0),  # an extra turn is no error
+])
+def test_heading_error_wraps(psi_ref_deg, psi_deg, err_deg):
+    c = controller()
+    X, R = on_lane(psi_ref=math.radians(psi_ref_deg))
+    X[0, sig.PSI] = math.radians(psi_deg)
+    a, _ = step(c, X, R)
+    assert a[0] == pytest.approx(GAINS["k_phi"] * GAINS["k_psi"] * err_deg * DEG, abs=1e-9)
+
+
+@pytest.mark.parametrize("dy_m", [-50.0, -10.0, 10.0, 50.0])
+def test_lane_hold(dy_m):
+    """Heading north on a northbound lane, dy = y − y_ref metres east, i.e. right of the lane
+    (dy > 0): ψ_cmd = −k_y dy, the aircraft banks left (δa = −k_φ k_ψ k_y dy); left of the lane
+    it banks right."""
+    c = controller()
+    X, R = on_lane(y_ref=25.0)
+    X[0, sig.Y_] += dy_m
+    a, _ = step(c, X, R)
+    k = GAINS["k_phi"] * GAINS["k_psi"] * GAINS["k_y_radpm"]
+    assert a[0] == pytest.approx(-k * dy_m, abs=ATOL)
+    assert np.sign(a[0]) == -np.sign(dy_m)
+
+
+@pytest.mark.parametrize("dy_m", [-3000.0, 3000.0])
+def test_lane_heading_offset_clipped_at_20_deg(dy_m):
+    """k_y dy = ±6 rad is clipped to a ±20° intercept heading: with k_ψ = 0.5 (so φ_cmd = 10°
+    stays below its own limit) δa = ∓k_φ·0.5·20°, and flying that intercept gives no aileron."""
+    c = controller(k_psi=0.5)
+    X, R = on_lane()
+    X[0, sig.Y_] = dy_m
+    a, _ = step(c, X, R)
+    assert a[0] == pytest.approx(-math.copysign(GAINS["k_phi"] * 0.5 * PSI_OFF_LIM, dy_m),
+                                 abs=ATOL)
+    X[0, sig.PSI] = -math.copysign(PSI_OFF_LIM, dy_m)  # already on the 20° intercept
+    a, _ = step(c, X, R)
+    assert a[0] == pytest.approx(0.0, abs=ATOL)
+
+
+@pytest.mark.parametrize("r", [-0.3, 0.05, 0.4])
+def test_yaw_damper(r):
+    """δr = trim_r + k_r r: a nose-right rate (r > 0) gets positive rudder, which with Cnδr < 0
+    is a nose-left moment; the rudder ignores bank, heading and lane errors."""
+    c = controller(trim_r=0.01)
+    X, R = on_lane()
+    X[0, sig.R_] = r
+    _, rud = step(c, X, R)
+    assert rud[0] - 0.01 == pytest.approx(GAINS["k_r_s"] * r, abs=ATOL)
+    X[0, [sig.PHI, sig.PSI, sig.Y_, sig.P]] = 0.2, 0.5, 40.0, -0.3
+    _, rud2 = step(c, X, R)
+    assert rud2[0] == rud[0]
+
+
+def test_reset_replaces_the_trims():
+    c = controller(2, trim_a=0.01, trim_r=-0.01)
+    X, R = on_lane(2)
+    t = np.zeros((2, len(sig.CMD)))
+    t[:, sig.AILERON] = [0.02, 0.03]
+    t[:, sig.RUDDER] = [-0.02, -0.03]
+    c.reset(t)
+    a, r = step(c, X, R)
+    assert a.tolist() == [0.02, 0.03] and r.tolist() == [-0.02, -0.03]
+
+
+def test_writes_only_aileron_and_rudder():
+    c = controller(2)
+    X, R = on_lane(2)
+    X[:, sig.PHI] = 0.1
+    X[:, sig.R_] = 0.1
+    X0, R0 = X.copy(), R.copy()
+    U = 100.0 + np.arange(2 * len(sig.CMD), dtype=float).reshape(2, len(sig.CMD))
+    U0 = U.copy()
+    c.step(X, R, U, 0.025)
+    others = [k for k in range(len(sig.CMD)) if k not in (sig.AILERON, sig.RUDDER)]
+    np.testing.assert_array_equal(U[:, others], U0[:, others])
+    assert np.all(U[:, [sig.AILERON, sig.RUDDER]] != U0[:, [sig.AILERON, sig.RUDDER]])
+    np.testing.assert_array_equal(X, X0)
+    np.testing.assert_array_equal(R, R0)
+
+
+_angle = st.floats(-math.pi, math.pi)
+_row = st.tuples(st.floats(-2000.0, 2000.0), _angle, _angle, st.floats(-1.0, 1.0),
+                 st.floats(-1.0, 1.0), _angle)  # dy, φ, ψ, p, r, ψ_ref
+
+
+def _states(rows):
+    X, R = on_lane(len(rows))
+    for i, (dy, phi, psi, p, r, psi_ref) in enumerate(rows):
+        X[i, [sig.Y_, sig.PHI, sig.PSI, sig.P, sig.R_]] = dy, phi, psi, p, r
+        R[i, sig.PSI_REF] = psi_ref
+    return X, R
+
+
+@settings(deadline=None, max_examples=60)
+@given(st.lists(_row, min_size=2, max_size=5))
+def test_rows_are_independent(rows):
+    """All agents together equal each agent alone, bit for bit."""
+    X, R = _states(rows)
+    a, r = step(controller(len(rows), trim_a=0.01, trim_r=-0.01), X, R)
+    for i in range(len(rows)):
+        ai, ri = step(controller(1, trim_a=0.01, trim_r=-0.01), X[i:i + 1].copy(),
+                      R[i:i + 1].copy())
+        assert (a[i], r[i]) == (ai[0], ri[0])
+
+
+_small = st.tuples(st.floats(-1.0, 1.0), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0),
+                   st.floats(-0.1, 0.1), st.floats(-0.1, 0.1))  # dy [m], φ, ψ [deg], p, r
+
+
+@settings(deadline=None, max_examples=100)
+@given(_small, _small)
+def test_superposition_where_unsaturated(d1, d2):
+    """Away from the limits (|ψ_cmd − ψ_ref| ≪ 20°, |φ_cmd| ≪ 15°, no wrap) the commands are
+    linear in (y, φ, ψ, p, r): the response to d1 + d2 is the sum of the responses."""
+    def commands(d):
+        X, R = on_lane(psi_ref=math.radians(30.0), y_ref=10.0)
+        dy, phi, psi, p, r = d
+        X[0, sig.Y_] += dy
+        X[0, sig.PHI] += phi * DEG
+        X[0, sig.PSI] += psi * DEG
+        X[0, sig.P], X[0, sig.R_] = p, r
+        a, rud = step(controller(trim_a=0.01, trim_r=0.02), X, R)
+        return np.array([a[0] - 0.01, rud[0] - 0.02])
+
+    both = commands(tuple(u + v for u, v in zip(d1, d2, strict=True)))
+    np.testing.assert_allclose(both, commands(d1) + commands(d2), rtol=0, atol=1e-12)
