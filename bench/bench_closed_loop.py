@@ -1,6 +1,6 @@
 """Closed loop vs bare JSBSim: wall time of the 3-agent scenario, side by side in one run.
 
-closed loop = ``coland.harness.simulator.fly`` of scenario1 (baseline controller stack, telemetry on)
+closed loop = ``Simulator(scenario1).run()`` (baseline controller stack, telemetry on)
 bare        = the same three FDMs reset at the same ICs and trim, stepped for the same number of
               ticks with constant controls (``fdm.run()`` only).
 Prints both medians (of ``--repeat`` interleaved repeats) and the ratio. Goal: ratio <= 1.5.
@@ -16,16 +16,14 @@ import statistics
 import time
 
 from coland.harness.scenario import load_scenario
-from coland.harness.simulator import Fleet, fly
-from coland.harness.stack import build_stack
-from coland.harness.telemetry import TelemetryLog
+from coland.harness.simulator import Fleet, Simulator
 
 
 def closed_loop(fleet: Fleet, sc) -> tuple[float, int]:
-    stack = build_stack(sc)
-    log = TelemetryLog(sc.agent_ids)
+    sim = Simulator(sc, fleet=fleet)
     t0 = time.perf_counter()
-    out = fly(fleet, sc, stack, log)
+    out = sim.run()
+    sim.telemetry()
     wall = time.perf_counter() - t0
     assert all(s == "time_limit" for s in out.termination), out.termination
     return wall, sc.n_ticks

@@ -1,55 +1,104 @@
-"""The Python API: fly a scenario, get telemetry, metrics and a run folder.
+"""The Python API: fly a scenario (:func:`simulate`), keep its run folder (:func:`write_run`).
 
->>> from coland import run_scenario, load_scenario
+>>> from coland import load_scenario, simulate, write_run
 >>> sc = load_scenario("scenario1").replace(duration_s=60.0)
->>> result = run_scenario(sc, out="runs/demo")          # doctest: +SKIP
->>> result.metrics["fleet"]["landed_all"]               # doctest: +SKIP
+>>> flight = simulate(sc)                                # doctest: +SKIP
+>>> flight.metrics["fleet"]["landed_all"]                # doctest: +SKIP
+>>> write_run(flight, "runs/demo")                       # doctest: +SKIP
 
-A run folder holds ``figures/`` (drawn from the telemetry), ``telemetry.csv`` (long format,
-one row per agent per logged tick), ``manifest.json`` (the scenario as resolved, seed, versions,
-git commit, wall time, termination reasons, trim points) and ``metrics.json``
-(:func:`coland.analysis.metrics.compute_metrics` of the telemetry table, so a replay of the CSV
-gives the same numbers). It is written as ``<name>.partial`` and renamed when complete
-(:class:`.rundir.RunDir`).
+:func:`run_scenario` does both. A run folder holds ``figures/`` (drawn from the telemetry),
+``telemetry.csv`` (long format, one row per agent per logged tick), ``manifest.json`` (what
+re-flies the run: the fully resolved scenario, the parameter vector with its name and content
+hash, the aircraft file's hash, versions, git commit, wall time, outcome per agent, trim points)
+and ``metrics.json`` (:func:`coland.analysis.metrics.compute_metrics` of the telemetry table, so
+a replay of the CSV gives the same numbers). It is written as ``<name>.partial`` and renamed
+when complete (:class:`coland.records.rundir.RunDir`). ``coland run RUN/manifest.json`` re-flies
+a run; at the same code version its telemetry is byte-identical.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
-import platform
-import subprocess
 import time
 from dataclasses import dataclass
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import jsbsim
 import numpy as np
 import pandas as pd
 
-from coland import __version__
-from coland.analysis.metrics import compute_metrics
-from coland.harness.scenario import Scenario, ScenarioError, load_scenario, params_from_vector
-from coland.harness.simulator import Fleet, Outcome, fly
-from coland.harness.stack import build_stack
-from coland.harness.telemetry import EXTRA_COLUMNS, TelemetryLog
+from coland.analysis.metrics import Metrics, compute_metrics
+from coland.controllers.base import Controller
+from coland.controllers.fuzzy.config import params_from_vector
+from coland.harness.scenario import Scenario, ScenarioError, load_scenario
+from coland.harness.simulator import Fleet, Outcome, Simulator
+from coland.records.manifest import build_manifest, scenario_of_manifest
 from coland.records.rundir import RunDir, default_run_dir, partial_path, write_json
 from coland.records.telemetry_csv import write_csv
 
 DEFAULT_RUNS_ROOT = Path("runs")
 
 
+@dataclass(frozen=True)
+class AgentOutcome:
+    """How one agent's flight ended."""
+
+    termination: str
+    end_time_s: float
+    terminated: bool  # ended by itself: landed, crash, strike, divergence
+    truncated: bool  # stopped by the time limit
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One flown scenario: what :func:`simulate` returns (nothing written yet)."""
+
+    scenario: Scenario
+    telemetry: pd.DataFrame
+    metrics: Metrics
+    outcome: Outcome
+    wall_time_s: float
+    source: str = ""
+
+    @property
+    def agents(self) -> dict[str, AgentOutcome]:
+        """Outcome per agent id."""
+        sc = self.scenario
+        return {a: AgentOutcome(termination=r, end_time_s=t * sc.dt_s,
+                                terminated=r not in ("flying", "time_limit"),
+                                truncated=r == "time_limit")
+                for a, r, t in zip(sc.agent_ids, self.outcome.termination,
+                                   self.outcome.end_tick, strict=True)}
+
+    @property
+    def manifest(self) -> dict[str, Any]:
+        """The manifest that re-flies this flight (``manifest.json``)."""
+        return build_manifest(self.scenario, self.outcome, self.wall_time_s, self.source)
+
+
 @dataclass
 class RunResult:
-    """Everything a run produced."""
+    """A flight and the run folder it was written to (None when nothing was written)."""
 
     scenario: Scenario
     telemetry: pd.DataFrame
     metrics: dict[str, Any]
     manifest: dict[str, Any]
     run_dir: Path | None
+    flight: Flight | None = None
+
+
+def resolve(scenario: Scenario | str | Path) -> tuple[Scenario, str]:
+    """A scenario object and where it came from: a :class:`Scenario`, a TOML file, a shipped
+    name (``scenario1``, ``scenario1.v1``) or a run's ``manifest.json`` (re-flies that run)."""
+    if isinstance(scenario, Scenario):
+        return scenario, "python"
+    if Path(scenario).name == "manifest.json" or str(scenario).endswith(".json"):
+        return scenario_of_manifest(Path(scenario)), f"manifest {Path(scenario).name}"
+    from coland.harness.scenario import resolve_shipped
+
+    shipped = resolve_shipped(str(scenario))
+    return load_scenario(scenario), (shipped or str(scenario))
 
 
 def apply_overrides(scenario: Scenario, *, controller: str | None = None,
@@ -67,7 +116,11 @@ def apply_overrides(scenario: Scenario, *, controller: str | None = None,
         changes["rate_hz"] = rate_hz
     ctl = scenario.controller
     if params is not None:
-        fz = dataclasses.replace(ctl.fuzzy, params=params_from_vector(params))
+        try:
+            values = params_from_vector(params)
+        except ValueError as exc:
+            raise ScenarioError(f"params: {exc}") from None
+        fz = dataclasses.replace(ctl.fuzzy, params=values, params_name="", params_sha256="")
         ctl = dataclasses.replace(ctl, fuzzy=fz, longitudinal="fuzzy")
     if controller is not None:
         ctl = dataclasses.replace(ctl, longitudinal=controller)
@@ -76,59 +129,78 @@ def apply_overrides(scenario: Scenario, *, controller: str | None = None,
     return scenario.replace(**changes) if changes else scenario
 
 
-def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = None,
-                 runs_root: str | Path = DEFAULT_RUNS_ROOT, write: bool = True,
-                 controller: str | None = None, duration_s: float | None = None,
-                 rate_hz: int | None = None, params: np.ndarray | None = None,
-                 fleet: Fleet | None = None, figures: bool = True) -> RunResult:
-    """Fly ``scenario`` (an object, a file path or a shipped name) and return its result.
+def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | None = None,
+             duration_s: float | None = None, rate_hz: int | None = None,
+             params: np.ndarray | None = None, fleet: Fleet | None = None) -> Flight:
+    """Fly ``scenario`` and return the :class:`Flight` (nothing is written).
 
     Args:
-        scenario: A :class:`Scenario`, a TOML file, or ``"scenario1"`` / ``"scenario2"``.
-        out: Run folder to create (must not exist); default ``runs_root/<UTC stamp>-<name>``.
-        runs_root: Parent of the default run folder.
-        write: When False nothing is written (``run_dir`` is None).
-        controller, duration_s, rate_hz: Overrides of the scenario's fields.
+        scenario: A :class:`Scenario`, a TOML file, a shipped name or a run's manifest.json.
+        controller: ``"fuzzy"``, ``"pid"``, ``"package.module:ClassName"`` or a controller
+            instance (``coland.controllers.base.Controller``) to fly as the longitudinal one.
+        duration_s, rate_hz: Overrides of the scenario's fields.
         params: Fuzzy decision vector (10 values, ``controllers.fuzzy.spec`` order) to fly.
-        fleet: FDMs to reuse (same aircraft, agent count and dt); built when None.
-        figures: Also draw the figures into ``<run folder>/figures/`` (when writing).
+        fleet: FDMs to reuse; used only when they fit (same aircraft, agent count, time step).
+
+    Raises:
+        ScenarioError: invalid scenario, override or controller (the message names the field).
+    """
+    sc, source = resolve(scenario)
+    instance = None if controller is None or isinstance(controller, str) else controller
+    sc = apply_overrides(sc, controller=controller if isinstance(controller, str) else None,
+                         duration_s=duration_s, rate_hz=rate_hz, params=params)
+    sim = Simulator(sc, fleet=fleet, longitudinal=instance)
+    t0 = time.perf_counter()
+    outcome = sim.run()
+    wall = time.perf_counter() - t0
+    df = sim.telemetry()
+    return Flight(scenario=sc, telemetry=df, metrics=metrics_for(df, sc), outcome=outcome,
+                  wall_time_s=wall, source=source if instance is None else "python controller")
+
+
+def write_run(flight: Flight, out: str | Path | None = None, *,
+              runs_root: str | Path = DEFAULT_RUNS_ROOT, figures: bool = True) -> Path:
+    """Write ``flight``'s run folder (``out``, default ``runs_root/<UTC stamp>-<name>``),
+    atomically; return its path.
+
+    Raises:
+        FileExistsError: ``out`` (or its ``.partial``) exists.
+    """
+    sc = flight.scenario
+    final = Path(out) if out is not None else default_run_dir(Path(runs_root), sc.name)
+    if final.exists() or partial_path(final).exists():
+        raise FileExistsError(f"{final}: run folder already exists (choose another --out)")
+    with RunDir(final) as rd:
+        write_csv(flight.telemetry, rd.path / "telemetry.csv")
+        write_json(flight.metrics, rd.path / "metrics.json")
+        write_json(flight.manifest, rd.path / "manifest.json")
+        if figures:
+            write_figures(flight.telemetry, sc, rd.path / "figures")
+    return rd.path
+
+
+def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = None,
+                 runs_root: str | Path = DEFAULT_RUNS_ROOT, write: bool = True,
+                 controller: str | Controller | None = None, duration_s: float | None = None,
+                 rate_hz: int | None = None, params: np.ndarray | None = None,
+                 fleet: Fleet | None = None, figures: bool = True) -> RunResult:
+    """:func:`simulate`, then (unless ``write`` is False) :func:`write_run`.
 
     Raises:
         ScenarioError: invalid scenario or override (the message names file and field).
+        FileExistsError: the run folder exists (checked before flying).
     """
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    sc = apply_overrides(sc, controller=controller, duration_s=duration_s, rate_hz=rate_hz,
-                         params=params)
-    if fleet is None or len(fleet.agents) != len(sc.agents) or fleet.dt_s != sc.dt_s:
-        try:
-            fleet = Fleet(sc.aircraft, len(sc.agents), sc.dt_s)
-        except ValueError as exc:
-            raise ScenarioError(f"scenario {sc.name!r}: aircraft: {exc}") from None
     if write and out is not None and (Path(out).exists() or partial_path(Path(out)).exists()):
         raise FileExistsError(f"{out}: run folder already exists (choose another --out)")
-    stack = build_stack(sc)
-    log = TelemetryLog(sc.agent_ids, extra_columns=EXTRA_COLUMNS)
-    t0 = time.perf_counter()
-    outcome = fly(fleet, sc, stack, log)
-    wall = time.perf_counter() - t0
-    df = log.to_frame()
-    metrics = metrics_for(df, sc)
-    manifest = _manifest(sc, outcome, wall)
-    run_dir: Path | None = None
-    if write:
-        final = Path(out) if out is not None else default_run_dir(Path(runs_root), sc.name)
-        with RunDir(final) as rd:
-            write_csv(df, rd.path / "telemetry.csv")
-            write_json(metrics, rd.path / "metrics.json")
-            write_json(manifest, rd.path / "manifest.json")
-            if figures:
-                write_figures(df, sc, rd.path / "figures")
-        run_dir = rd.path
-    return RunResult(scenario=sc, telemetry=df, metrics=metrics, manifest=manifest,
-                     run_dir=run_dir)
+    flight = simulate(scenario, controller=controller, duration_s=duration_s, rate_hz=rate_hz,
+                      params=params, fleet=fleet)
+    run_dir = write_run(flight, out, runs_root=runs_root, figures=figures) if write else None
+    return RunResult(scenario=flight.scenario, telemetry=flight.telemetry,
+                     metrics=flight.metrics, manifest=flight.manifest, run_dir=run_dir,
+                     flight=flight)
 
 
-def metrics_for(df: pd.DataFrame, scenario: Scenario) -> dict[str, Any]:
+def metrics_for(df: pd.DataFrame, scenario: Scenario) -> Metrics:
     """The metrics of a telemetry table flown under ``scenario``: the one call that both a run
     and a replay of its CSV make, so the two give identical metrics.json."""
     return compute_metrics(df, separation_threshold_m=scenario.limits.separation_threshold_m
@@ -144,7 +216,11 @@ def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
     Returns:
         The paths written, in that order.
     """
-    from coland.plots.flight import actuators_figure, states_figure, trajectory_figure
+    from coland.plots.flight import (  # matplotlib only when drawing
+        actuators_figure,
+        states_figure,
+        trajectory_figure,
+    )
     from coland.plots.style import save_figure
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -157,33 +233,3 @@ def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
         save_figure(make(), folder / name, dpi=150)
         paths.append(folder / name)
     return paths
-
-
-@functools.cache
-def _git_commit() -> str | None:
-    """The git commit of the coland source, once per process (None outside a checkout)."""
-    here = Path(__file__).resolve().parent
-    try:
-        res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=5, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return res.stdout.strip() or None if res.returncode == 0 else None
-
-
-def _manifest(sc: Scenario, outcome: Outcome, wall_s: float) -> dict[str, Any]:
-    return {
-        "coland_version": __version__,
-        "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        "scenario": sc.to_dict(),
-        "seed": sc.seed,
-        "versions": {"coland": __version__, "jsbsim": jsbsim.__version__,
-                     "numpy": np.__version__, "pandas": pd.__version__,
-                     "python": platform.python_version()},
-        "git_commit": _git_commit(),
-        "wall_time_s": round(wall_s, 3),
-        "termination": dict(zip(sc.agent_ids, outcome.termination, strict=True)),
-        "end_time_s": {a: t * sc.dt_s for a, t in zip(sc.agent_ids, outcome.end_tick,
-                                                       strict=True)},
-        "trim": {a: tp._asdict() for a, tp in zip(sc.agent_ids, outcome.trims, strict=True)},
-    }

@@ -93,6 +93,8 @@ from typing import Protocol
 import numpy as np
 import pandas as pd
 
+from coland.analysis.metric_types import Metrics
+
 LANDED = "landed"
 """Termination status of an agent that touched down normally."""
 
@@ -137,7 +139,7 @@ def compute_metrics(
     *,
     separation_threshold_m: float | None = None,
     obstacle: ObstacleLike | None = None,
-) -> dict:
+) -> Metrics:
     """Compute per-agent and fleet landing metrics from a telemetry table.
 
     Definitions and units are in the module docstring.
@@ -174,7 +176,7 @@ def compute_metrics(
     agents = _agent_metrics(df, agent_ids)
     fleet = _fleet_metrics(df, agent_ids, agents, separation_threshold_m)
     fleet.update(_response_and_clearance(df, agent_ids, agents, obstacle))
-    return {"agents": agents, "fleet": fleet}
+    return {"agents": agents, "fleet": fleet}  # type: ignore[return-value, typeddict-item]
 
 
 def _agent_metrics(df: pd.DataFrame, agent_ids: list[str]) -> dict[str, dict]:

@@ -7,9 +7,13 @@ integrator is frozen while the throttle is saturated in the direction of the err
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 import numpy as np
 
 from coland.controllers import signals as sig
+from coland.controllers.config import ranged
 from coland.controllers.jit import kernel
 
 
@@ -27,8 +31,22 @@ def autothrottle_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim: np.nd
         U[i, sig.THROTTLE] = min(max(u, 0.0), 1.0)
 
 
+@dataclass(frozen=True)
+class AutothrottleConfig:
+    """Airspeed hold on the throttle (``[controller.autothrottle]``):
+    Δthrottle = kp (V_ref − V) + ki ∫(V_ref − V) dt."""
+
+    kp_per_mps: float = ranged(0.05, 0.0, 10.0, doc="proportional gain [1/(m/s)]")
+    ki_per_m: float = ranged(0.02, 0.0, 10.0, doc="integral gain [1/m]")
+
+
 class Autothrottle:
     """Airspeed hold on the throttle, batched over agents."""
+
+    @classmethod
+    def from_config(cls, config: AutothrottleConfig) -> Autothrottle:
+        """The controller that ``config`` describes."""
+        return cls(**dataclasses.asdict(config))
 
     def __init__(self, kp_per_mps: float, ki_per_m: float) -> None:
         self.kp = kp_per_mps

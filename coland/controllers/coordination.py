@@ -44,11 +44,15 @@ offsets are not used).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from coland.controllers import signals as sig
+from coland.controllers.config import choice, documented, ranged
+from coland.controllers.glide import GlideConfig
+from coland.controllers.graph import GRAPHS, adjacency, cut_off
 from coland.controllers.jit import kernel
 from coland.controllers.trim_schedule import TrimSchedule, lookup
 
@@ -61,28 +65,81 @@ its closing speed is at most √(2 · BRAKE_SHARE · max_accel · |e|) (the othe
 the leader's own manoeuvres)."""
 
 
-@dataclass(frozen=True)
-class CoordinationParams:
-    """Gains and limits of the coordination layer (units in the names)."""
+MODES = ("none", "consensus", "leader_follower")
 
-    mode: int
-    leader: int
-    adjacency: np.ndarray  # (n × n), a_ij ≥ 0, row i = whom agent i hears
-    offsets_m: np.ndarray  # (n,) d_i
-    k_consensus_ps: float
-    lambda1_ps2: float
-    lambda2_ps: float
-    k_obstacle: float
-    obstacle_radius_m: float
-    gamma_deg: float
-    speed_mps: float
-    max_sink_mps: float
-    max_climb_mps: float
-    max_accel_mps2: float
-    flare_height_m: float
-    touchdown_sink_mps: float
-    gear_height_m: float
-    gamma_lead_s: float = 0.0
+
+@dataclass(frozen=True)
+class CoordinationConfig:
+    """The coordination layer (``[coordination]``): which law, who leads, over which graph.
+
+    ``mode``: ``none`` (each agent holds its own glide, :mod:`coland.controllers.glide`),
+    ``consensus`` (eq. 11 over the graph), ``leader_follower`` (eq. 12, with the obstacle's
+    repulsion on the leader). ``leader``: an agent id (default the first agent). ``graph``: who
+    hears whom (:mod:`coland.controllers.graph`), ``custom`` with ``adjacency`` (n × n,
+    a_ij ≥ 0: agent i hears agent j; the leader's row is ignored). Every follower must have a
+    path to the leader. ``gamma_lead_s``: how far the flight-path reference leads the
+    reference's vertical speed (γ_ref = asin((ḣ_ref + τ ḧ_ref)/V); 0 = no lead).
+    """
+
+    mode: str = choice("none", MODES, doc="coordination law")
+    leader: str = documented("", doc="id of the leading agent ('' = the first agent)")
+    graph: str = choice("complete", GRAPHS, doc="communication graph")
+    adjacency: tuple[tuple[float, ...], ...] = documented(
+        (), doc="n × n matrix a_ij >= 0 (agent i hears j) for graph = 'custom'")
+    k_consensus_ps: float = ranged(0.1, 0.0, 10.0, doc="consensus gain k of eq. 11 [1/s]")
+    lambda1_ps2: float = ranged(4.0, 0.0, 100.0, doc="leader-follower λ1 of eq. 12 [1/s²]")
+    lambda2_ps: float = ranged(4.0, 0.0, 100.0, doc="leader-follower λ2 of eq. 12 [1/s]")
+    k_obstacle: float = ranged(6e6, 0.0, 1e12, doc="obstacle repulsion gain k_o [m³/s²]")
+    obstacle_radius_m: float = ranged(1000.0, 0.0, 1e5, lo_open=True,
+                                      doc="range ρ_a of the obstacle's repulsion [m]")
+    max_sink_mps: float = ranged(3.0, 0.0, 50.0, lo_open=True, doc="reference sink bound [m/s]")
+    max_climb_mps: float = ranged(3.0, 0.0, 50.0, lo_open=True,
+                                  doc="reference climb bound [m/s]")
+    max_accel_mps2: float = ranged(1.0, 0.0, 50.0, lo_open=True,
+                                   doc="reference vertical acceleration bound [m/s²]")
+    flare_height_m: float = ranged(25.0, 0.0, 500.0, lo_open=True,
+                                   doc="wheel height where the flare begins [m]")
+    touchdown_sink_mps: float = ranged(0.3, 0.0, 10.0, lo_open=True,
+                                       doc="sink the flare aims for at touchdown [m/s]")
+    gear_height_m: float = ranged(0.32, 0.0, 10.0, doc="CG height above the wheels [m]")
+    gamma_lead_s: float = ranged(1.0, 0.0, 10.0, doc="path-reference lead τ [s]")
+
+    def leader_index(self, agent_ids: Sequence[str]) -> int:
+        """Index of the leader among ``agent_ids`` (the first agent when ``leader`` is '')."""
+        return list(agent_ids).index(self.leader) if self.leader else 0
+
+    def adjacency_matrix(self, agent_ids: Sequence[str]) -> np.ndarray:
+        """The n × n "hears" matrix of this graph for these agents."""
+        return adjacency(self.graph, len(agent_ids), self.leader_index(agent_ids),
+                         self.adjacency)
+
+    def errors(self, agent_ids: Sequence[str], prefix: str = "coordination.") -> list[str]:
+        """What makes this configuration unflyable for these agents (one message per field)."""
+        ids = list(agent_ids)
+        n = len(ids)
+        if self.leader and self.leader not in ids:
+            return [f"{prefix}leader: {self.leader!r} is not an agent id "
+                    f"(agents: {', '.join(ids)})"]
+        if self.mode == "none":
+            return []
+        if self.graph == "custom":
+            if len(self.adjacency) != n or any(len(row) != n for row in self.adjacency):
+                return [f"{prefix}adjacency: expected a {n} × {n} matrix for {n} agents"]
+            for i, row in enumerate(self.adjacency):
+                for j, v in enumerate(row):
+                    if not math.isfinite(v) or v < 0:
+                        return [f"{prefix}adjacency[{i}][{j}]: must be a finite number >= 0 "
+                                f"(got {v})"]
+        elif self.adjacency:
+            return [f"{prefix}adjacency: given, but graph is not 'custom'"]
+        if self.mode != "consensus":
+            return []
+        L = self.leader_index(ids)
+        lost = cut_off(self.adjacency_matrix(ids), L)
+        if lost:
+            return [f"{prefix}graph: not connected: {', '.join(ids[i] for i in lost)} cannot "
+                    f"hear the leader {ids[L]} through the graph"]
+        return []
 
 
 @kernel
@@ -152,22 +209,30 @@ class Coordinator:
     """The coordination layer as the fleet's reference: ``reset(X0, schedule)``, then
     ``reference(X, t)`` once per controller tick (it advances the reference states by dt)."""
 
-    def __init__(self, params: CoordinationParams, dt_s: float,
+    def __init__(self, config: CoordinationConfig, glide: GlideConfig, agent_ids: Sequence[str],
+                 offsets_m: Sequence[float], dt_s: float,
                  obstacle: tuple[float, float, float] | None = None) -> None:
-        self.p = params
+        """``offsets_m``: each agent's height above the leader (leader–follower); ``dt_s``: the
+        controller step; ``obstacle``: (x, top, length) of the ground obstacle, if any."""
+        if config.mode not in ("consensus", "leader_follower"):
+            raise ValueError(f"no coordination in mode {config.mode!r} (use GlideSlope)")
+        self.config = config
+        self.mode = CONSENSUS if config.mode == "consensus" else LEADER_FOLLOWER
+        self.leader = config.leader_index(agent_ids)
+        self.speed_mps = glide.speed_mps
         self.dt = dt_s
-        P = params
-        sink_g = P.speed_mps * math.sin(math.radians(-P.gamma_deg))
+        P = config
+        sink_g = glide.speed_mps * math.sin(math.radians(-glide.gamma_deg))
         tau = P.flare_height_m / max(sink_g - P.touchdown_sink_mps, 1e-6)
         self._pvec = np.array([P.k_consensus_ps, P.lambda1_ps2, P.lambda2_ps, P.k_obstacle,
-                               P.obstacle_radius_m, math.tan(math.radians(P.gamma_deg)),
-                               P.speed_mps, P.max_sink_mps, P.max_climb_mps, P.max_accel_mps2,
-                               tau, P.touchdown_sink_mps * tau, P.gear_height_m, sink_g,
-                               P.flare_height_m, P.gamma_lead_s])
+                               P.obstacle_radius_m, math.tan(math.radians(glide.gamma_deg)),
+                               glide.speed_mps, P.max_sink_mps, P.max_climb_mps,
+                               P.max_accel_mps2, tau, P.touchdown_sink_mps * tau,
+                               P.gear_height_m, sink_g, P.flare_height_m, P.gamma_lead_s])
         self._ob = (np.zeros(4) if obstacle is None
                     else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2]]))
-        self._A = np.ascontiguousarray(params.adjacency, dtype=float)
-        self._d = np.ascontiguousarray(params.offsets_m, dtype=float)
+        self._A = np.ascontiguousarray(config.adjacency_matrix(agent_ids), dtype=float)
+        self._d = np.ascontiguousarray(offsets_m, dtype=float)
 
     def reset(self, X0: np.ndarray, schedule: TrimSchedule) -> None:
         """Start every reference at its agent's state; the glide profile at the leader's IC."""
@@ -175,11 +240,11 @@ class Coordinator:
         n = len(X0)
         self._r = X0[:, sig.H].copy()
         self._v = X0[:, sig.HDOT].copy()
-        L = self.p.leader
+        L = self.leader
         self._h0L = float(X0[L, sig.H])
         self._x0L = float(X0[L, sig.X_])
         self._R = np.zeros((n, len(sig.REF)))
-        self._R[:, sig.SPEED_REF] = self.p.speed_mps
+        self._R[:, sig.SPEED_REF] = self.speed_mps
         self._R[:, sig.Y_REF] = X0[:, sig.Y_]
         self._R[:, sig.PSI_REF] = X0[:, sig.PSI]
         self._t = 0.0
@@ -187,7 +252,7 @@ class Coordinator:
 
     def _fill(self, X: np.ndarray, dt: float) -> None:
         s = self._s
-        _coordinate(X, self._R, self._r, self._v, self._A, self._d, self.p.mode, self.p.leader,
+        _coordinate(X, self._R, self._r, self._v, self._A, self._d, self.mode, self.leader,
                     self._pvec, self._ob, self._h0L, self._x0L, dt, s.lo_m, s.step_m, s.count,
                     s.elevator_rad, s.alpha_rad)
 

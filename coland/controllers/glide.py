@@ -9,12 +9,23 @@ next layer (the paper's eqs. 11–12).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from coland.controllers import signals as sig
+from coland.controllers.config import ranged
 from coland.controllers.jit import kernel
 from coland.controllers.trim_schedule import TrimSchedule, lookup
+
+
+@dataclass(frozen=True)
+class GlideConfig:
+    """The descent every agent flies (``[glide]``): a straight glide slope from its IC, at a
+    reference airspeed (also the coordination layer's nominal glide)."""
+
+    gamma_deg: float = ranged(-3.0, -15.0, 0.0, hi_open=True, doc="glide flight-path angle [deg]")
+    speed_mps: float = ranged(46.0, 5.0, 200.0, doc="reference airspeed [m/s]")
 
 
 @kernel
@@ -32,6 +43,11 @@ def glide_kernel(X: np.ndarray, R: np.ndarray, h0: np.ndarray, x0: np.ndarray, t
 
 class GlideSlope:
     """Per-agent straight glide-slope reference, batched over agents."""
+
+    @classmethod
+    def from_config(cls, config: GlideConfig) -> GlideSlope:
+        """The reference that ``config`` describes."""
+        return cls(config.gamma_deg, config.speed_mps)
 
     def __init__(self, gamma_deg: float, speed_mps: float) -> None:
         self.gamma = math.radians(gamma_deg)

@@ -7,11 +7,14 @@ aircraft's Cnδr < 0, so a positive δr yaws the nose left and damps a positive 
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from coland.controllers import signals as sig
+from coland.controllers.config import ranged
 from coland.controllers.jit import kernel
 
 _PSI_CMD_LIMIT = math.radians(20.0)
@@ -31,6 +34,18 @@ def lateral_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_a: np.ndarr
         U[i, sig.RUDDER] = trim_r[i] + k_r * X[i, sig.R_]
 
 
+@dataclass(frozen=True)
+class LateralConfig:
+    """Wings level / heading / lane hold on aileron and rudder (``[controller.lateral]``)."""
+
+    k_phi: float = ranged(1.0, 0.0, 100.0, doc="roll-angle gain on the aileron [-]")
+    k_p_s: float = ranged(0.2, 0.0, 100.0, doc="roll-rate damping [s]")
+    k_psi: float = ranged(1.0, 0.0, 100.0, doc="heading error → roll command [-]")
+    k_y_radpm: float = ranged(0.002, 0.0, 1.0, doc="lane offset → heading command [rad/m]")
+    k_r_s: float = ranged(0.1, 0.0, 100.0, doc="yaw damper on the rudder [s]")
+    phi_cmd_limit_deg: float = ranged(15.0, 0.0, 60.0, doc="bound of the roll command [deg]")
+
+
 class LateralHold:
     """Wings-level / heading / lane hold on aileron and rudder, batched over agents."""
 
@@ -39,6 +54,11 @@ class LateralHold:
         self.k_phi, self.k_p, self.k_psi, self.k_y, self.k_r = k_phi, k_p_s, k_psi, k_y_radpm, k_r_s
         self.phi_lim = math.radians(phi_cmd_limit_deg)
         self.reset(np.zeros((0, len(sig.CMD))))
+
+    @classmethod
+    def from_config(cls, config: LateralConfig) -> LateralHold:
+        """The controller that ``config`` describes."""
+        return cls(**dataclasses.asdict(config))
 
     def reset(self, trim: np.ndarray) -> None:
         """Remember the trim aileron and rudder (zero for a symmetric aircraft)."""

@@ -11,11 +11,14 @@ configuration; it stays as the baseline for comparison.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from coland.controllers import signals as sig
+from coland.controllers.config import ranged
 from coland.controllers.guidance import gamma_command
 from coland.controllers.jit import kernel
 
@@ -37,6 +40,22 @@ def pid_kernel(X: np.ndarray, R: np.ndarray, U: np.ndarray, trim_t: np.ndarray,
         U[i, sig.TVC] = trim_t[i]
 
 
+@dataclass(frozen=True)
+class PidConfig:
+    """Gains of the baseline (``[controller.pid]``): altitude error → γ command → elevator.
+
+    γ_cmd = γ_ref + clip(k_h (h_ref − h), ±gamma_cmd_limit_deg);
+    Δδe = −[k_gamma (γ_cmd − γ) + ki_gamma ∫(γ_cmd − γ) dt − k_q q]   (δe > 0 is nose down).
+    """
+
+    k_h_degpm: float = ranged(0.15, 0.0, 10.0, doc="altitude error → γ command [deg/m]")
+    gamma_cmd_limit_deg: float = ranged(4.0, 0.0, 30.0, lo_open=True,
+                                        doc="bound of the γ command's correction [deg]")
+    k_gamma: float = ranged(2.0, 0.0, 100.0, doc="proportional gain on the γ error [-]")
+    ki_gamma_ps: float = ranged(1.0, 0.0, 100.0, doc="integral gain on the γ error [1/s]")
+    k_q_s: float = ranged(0.5, 0.0, 100.0, doc="pitch-rate damping [s]")
+
+
 class PidLongitudinal:
     """Elevator-only glide-slope autopilot, batched over agents."""
 
@@ -49,6 +68,11 @@ class PidLongitudinal:
         self.k_q = k_q_s
         self.i_lim = _I_LIMIT_RAD / ki_gamma_ps if ki_gamma_ps > 0 else 0.0
         self.reset(np.zeros((0, len(sig.CMD))))
+
+    @classmethod
+    def from_config(cls, config: PidConfig) -> PidLongitudinal:
+        """The controller that ``config`` describes."""
+        return cls(**dataclasses.asdict(config))
 
     def reset(self, trim: np.ndarray) -> None:
         """Zero the integrators; remember the trim TVC (the elevator trim comes with R)."""

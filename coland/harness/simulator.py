@@ -1,18 +1,24 @@
-"""N agents in lockstep: one FGFDMExec each, one batched controller stack for all.
+"""The simulator: N agents in lockstep, one FGFDMExec each, one batched controller stack for all.
 
-One tick, for all agents together (design.md §1), at t = tick · dt:
+``Simulator(scenario)`` with ``reset()`` and ``step()`` is the step contract (as Gymnasium's):
+each ``step()`` advances one controller period (``controller.rate_divisor`` FDM ticks) and
+reports per agent whether its flight has *terminated* (landed, crashed, diverged) apart from
+*truncated* (still flying at the time limit). ``Simulator.run()`` steps to the end.
 
-1. at a controller tick (every ``rate_divisor`` ticks) read every active agent's state into one
-   snapshot ``X`` and check the envelope;
+One controller period, for all agents together, at t = tick · dt:
+
+1. at the controller tick read every active agent's state into one snapshot ``X`` and check
+   the envelope;
 2. the reference layer computes every agent's reference ``R`` from the snapshot;
 3. the controllers compute the commands ``U`` for all agents at once (batched arrays);
 4. commands are clipped to the actuator limits and written (held until the next controller tick);
-5. a telemetry row per active agent is appended (every ``log_divisor`` ticks): the state at t,
+5. a telemetry row per active agent is recorded (every ``log_divisor`` ticks): the state at t,
    the reference and the commands in force at t (set at the last controller tick);
 6. every active FDM advances one dt; its contact flag is checked at every tick, so touchdown and
    strikes are caught at the tick they happen. The agent's last row is its state at the last
    tick before the contact (kept at every tick below 3 m): after the step that made contact the
    gear force has already slowed the sink, so that row is the honest touchdown state.
+Steps 5–6 repeat for every FDM tick of the period.
 
 Control effort J1 = ∫(δe − δe_trim)² dt, J2 = ∫(δT − δT_trim)² dt is integrated in the
 aircraft's FCS at the full rate (see the aircraft XML), from the equilibrium at the agent's
@@ -27,15 +33,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from coland.controllers import signals as sig
 from coland.controllers.base import Controller, clip_kernel
-from coland.controllers.jit import kernel
 from coland.controllers.trim_schedule import TrimSchedule
 from coland.harness.fdm import EXTRA, Aircraft, BatchIO
-from coland.harness.fdm import E as XE
-from coland.harness.scenario import Scenario
-from coland.harness.telemetry import EXTRA_COLUMNS, TelemetryLog
+from coland.harness.scenario import Scenario, ScenarioError
+from coland.harness.stack import Stack, build_stack
+from coland.harness.telemetry import Recorder, TelemetryLog
 from coland.harness.termination import (
     ENVELOPE_REASONS,
     FLYING,
@@ -45,28 +51,6 @@ from coland.harness.termination import (
     envelope_kernel,
 )
 from coland.harness.trim import TrimPoint, trim_point
-
-RAD2DEG = 180.0 / math.pi
-RAD2_TO_DEG2 = RAD2DEG * RAD2DEG
-
-
-class Reference:
-    """What the reference layer looks like: ``reset(X0)``, then ``reference(X, t) -> R``."""
-
-    def reset(self, X0: np.ndarray, schedule: TrimSchedule) -> None:  # pragma: no cover
-        """Anchor on the initial snapshot; keep the agents' trim schedule."""
-
-    def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:  # pragma: no cover
-        """Reference matrix (layout ``signals.REF``)."""
-        raise NotImplementedError
-
-
-@dataclass
-class Stack:
-    """A reference layer and the controllers that share the command matrix, in order."""
-
-    reference: Reference
-    controllers: Sequence[Controller]
 
 
 @dataclass
@@ -79,6 +63,27 @@ class Outcome:
     min_obstacle_clearance_m: list[float | None] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class StepResult:
+    """What one ``Simulator.step()`` reports, per agent in scenario order.
+
+    ``terminated[i]``: agent i's flight ended by itself (landed, crash, strike, divergence);
+    ``truncated[i]``: it was stopped by the time limit; ``status[i]``: ``flying`` or the
+    termination reason. ``done``: no agent flies any more (the run is over).
+    """
+
+    tick: int
+    time_s: float
+    status: tuple[str, ...]
+    terminated: np.ndarray
+    truncated: np.ndarray
+
+    @property
+    def done(self) -> bool:
+        """Whether every agent's flight has ended."""
+        return bool(np.all(self.terminated | self.truncated))
+
+
 class Fleet:
     """The agents' FDMs, created once and reset for every run (bit-identical reruns)."""
 
@@ -86,6 +91,25 @@ class Fleet:
         self.aircraft = aircraft
         self.dt_s = dt_s
         self.agents = [Aircraft(aircraft, dt_s) for _ in range(n_agents)]
+
+    def fits(self, scenario: Scenario) -> bool:
+        """Whether these FDMs can fly ``scenario``: same aircraft, agent count and time step."""
+        return (self.aircraft == scenario.aircraft and len(self.agents) == len(scenario.agents)
+                and self.dt_s == scenario.dt_s)
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, reuse: Fleet | None = None) -> Fleet:
+        """``reuse`` when it fits ``scenario``, else new FDMs.
+
+        Raises:
+            ScenarioError: the scenario's aircraft has no definition (one line).
+        """
+        if reuse is not None and reuse.fits(scenario):
+            return reuse
+        try:
+            return cls(scenario.aircraft, len(scenario.agents), scenario.dt_s)
+        except ValueError as exc:
+            raise ScenarioError(f"scenario {scenario.name!r}: aircraft: {exc}") from None
 
     def reset(self, scenario: Scenario) -> tuple[np.ndarray, list[TrimPoint]]:
         """Put every agent at its IC with the trim commands; return (trim matrix, trim points).
@@ -110,40 +134,17 @@ class Fleet:
         return T, trims
 
 
-@kernel
-def _record(buf: np.ndarray, n: int, tick: int, rows: np.ndarray, X: np.ndarray,
-            XEm: np.ndarray, R: np.ndarray, G: np.ndarray) -> None:
-    ns, ne, nr, ng = X.shape[1], XEm.shape[1], R.shape[1], G.shape[1]
-    for j in range(rows.shape[0]):
-        i = rows[j]
-        b = buf[n + j]
-        b[0] = tick
-        b[1] = i
-        for k in range(ns):
-            b[2 + k] = X[i, k]
-        for k in range(ne):
-            b[2 + ns + k] = XEm[i, k]
-        for k in range(nr):
-            b[2 + ns + ne + k] = R[i, k]
-        for k in range(ng):
-            b[2 + ns + ne + nr + k] = G[i, k]
-
-
-def _probes(controllers: Sequence[Controller]) -> list[tuple[object, list[int], list[int]]]:
-    """(controller, its telemetry indices, their columns in EXTRA_COLUMNS) per contributor."""
-    out = []
+def _probes(controllers: Sequence[Controller]) -> tuple[list[tuple[Controller, int, int]],
+                                                         tuple[str, ...]]:
+    """The telemetry columns the controllers declare (``TELEMETRY`` + ``telemetry()``), in
+    stack order: (controller, first column, number of columns) per contributor, and the names."""
+    probes, names = [], []
     for c in controllers:
-        names = getattr(c, "TELEMETRY", ())
-        pairs = [(k, EXTRA_COLUMNS.index(nm)) for k, nm in enumerate(names)
-                 if nm in EXTRA_COLUMNS]
-        if pairs:
-            out.append((c, [k for k, _ in pairs], [j for _, j in pairs]))
-    return out
-
-
-def _probe(probes: list[tuple[object, list[int], list[int]]], G: np.ndarray) -> None:
-    for c, src, dst in probes:
-        G[:, dst] = c.telemetry()[:, src]
+        cols = tuple(getattr(c, "TELEMETRY", ()) or ())
+        if cols and callable(getattr(c, "telemetry", None)):
+            probes.append((c, len(names), len(cols)))
+            names += cols
+    return probes, tuple(names)
 
 
 NEAR_GROUND_M = 3.0  # below this CG height the state is kept at every tick (touchdown row)
@@ -178,173 +179,223 @@ def trim_schedule(sc: Scenario) -> TrimSchedule:
                         elevator_rad=de, alpha_rad=al)
 
 
-class _Recorder:
-    """Raw SI rows (tick, agent, X, extras, R) in a growing preallocated array.
+class Simulator:
+    """One scenario's flight, stepped one controller period at a time.
 
-    Converting to telemetry columns (degrees, names) happens once, vectorised, at the end:
-    per logged tick the loop only copies three small matrices.
+    Args:
+        scenario: What to fly.
+        fleet: FDMs to reuse (checked: same aircraft, agent count and time step); built when
+            None or when they do not fit.
+        longitudinal: A controller instance to fly instead of the scenario's (the protocol of
+            :class:`coland.controllers.base.Controller`).
+        record: Record telemetry (``telemetry()`` after the run); a flight without it flies
+            exactly the same.
+
+    Raises:
+        ScenarioError: the aircraft or a user's controller cannot be built (one line).
     """
 
-    def __init__(self, n_agents: int, capacity: int) -> None:
-        self._w = 2 + len(sig.STATE) + len(EXTRA) + len(sig.REF) + len(EXTRA_COLUMNS)
-        self._buf = np.empty((max(capacity, 16), self._w))
-        self._n = 0
-        self._final: dict[int, str] = {}
-        self._block: tuple[int, int, np.ndarray] = (-1, 0, np.zeros(0, dtype=np.intp))
+    def __init__(self, scenario: Scenario, *, fleet: Fleet | None = None,
+                 longitudinal: Controller | None = None, record: bool = True) -> None:
+        self.scenario = scenario
+        self.fleet = Fleet.for_scenario(scenario, fleet)
+        self._longitudinal = longitudinal
+        self._record = record
+        self.stack: Stack | None = None
+        self._tick = -1
 
-    def add(self, tick: int, rows: np.ndarray, X: np.ndarray, XEm: np.ndarray,
-            R: np.ndarray, G: np.ndarray) -> None:
-        k = len(rows)
-        if self._n + k > len(self._buf):
-            self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
-        _record(self._buf, self._n, tick, rows, X, XEm, R, G)
-        self._block = (tick, self._n, rows)
-        self._n += k
+    # -- the step contract ------------------------------------------------------------------
 
-    def add_final(self, tick: int, i: int, X: np.ndarray, XEm: np.ndarray, R: np.ndarray,
-                  G: np.ndarray, reason: str) -> None:
-        one = np.array([i], dtype=np.intp)
-        t0, start, rows = self._block
-        if t0 == tick and i in rows:  # already logged as flying at this tick: that row ends it
-            at = start + int(np.flatnonzero(rows == i)[0])
-            _record(self._buf, at, tick, one, X, XEm, R, G)
-            self._final[at] = reason
-            return
-        self._final[self._n] = reason
-        self.add(tick, one, X, XEm, R, G)
+    def reset(self, seed: int | None = None) -> StepResult:
+        """Put every agent at its initial condition with fresh controllers (a new stack).
 
-    def emit(self, log: TelemetryLog, dt_s: float) -> None:
-        """Append every recorded row to ``log`` in one call."""
-        b = self._buf[:self._n]
-        ns, ne = len(sig.STATE), len(EXTRA)
-        nr = len(sig.REF)
-        x = b[:, 2:2 + ns]
-        e = b[:, 2 + ns:2 + ns + ne]
-        r = b[:, 2 + ns + ne:2 + ns + ne + nr]
-        g = b[:, 2 + ns + ne + nr:]
-        ticks = b[:, 0].astype(np.int64)
-        status = [FLYING] * self._n
-        for row, reason in self._final.items():
-            status[row] = reason
-        log.append(ticks, ticks * dt_s, b[:, 1].astype(np.intp), {
-            "x_m": x[:, sig.X_], "y_m": x[:, sig.Y_], "h_m": x[:, sig.H],
-            "speed_mps": x[:, sig.V], "alpha_deg": x[:, sig.ALPHA] * RAD2DEG,
-            "alpha_trim_deg": r[:, sig.ALPHA_TRIM] * RAD2DEG,
-            "gamma_deg": x[:, sig.GAMMA] * RAD2DEG, "theta_deg": x[:, sig.THETA] * RAD2DEG,
-            "phi_deg": x[:, sig.PHI] * RAD2DEG, "psi_deg": x[:, sig.PSI] * RAD2DEG,
-            "q_degps": x[:, sig.Q] * RAD2DEG, "hdot_mps": x[:, sig.HDOT],
-            "nz_g": e[:, XE["nz_g"]], "elevator_deg": e[:, XE["elevator_rad"]] * RAD2DEG,
-            "elevator_trim_deg": r[:, sig.ELEV_TRIM] * RAD2DEG,
-            "tvc_deg": e[:, XE["tvc_rad"]] * RAD2DEG, "throttle": e[:, XE["throttle"]],
-            "thrust_n": e[:, XE["thrust_n"]], "h_ref_m": r[:, sig.H_REF],
-            "hdot_ref_mps": r[:, sig.HDOT_REF], "h_cons_m": r[:, sig.H_CONS],
-            "wow": e[:, XE["wow_main"]].astype(np.int64),
-            "J1_cum": e[:, XE["J1_rad2s"]] * RAD2_TO_DEG2,
-            "J2_cum": e[:, XE["J2_rad2s"]] * RAD2_TO_DEG2,
-            **{name: g[:, k] for k, name in enumerate(EXTRA_COLUMNS) if name in log.columns},
-        }, status)
+        ``seed``: accepted for the Gymnasium-style contract; a flight is deterministic and its
+        random streams (none yet) are seeded from ``scenario.seed``, so a seed other than None
+        or the scenario's is an error.
+        """
+        sc = self.scenario
+        if seed is not None and seed != sc.seed:
+            raise ValueError(f"seed {seed} differs from the scenario's seed {sc.seed}: set it "
+                             "in the scenario (scenario.replace(seed=...))")
+        self.stack = build_stack(sc, self._longitudinal)
+        n = len(sc.agents)
+        T, self._trims = self.fleet.reset(sc)
+        agents = self.fleet.agents
+        self._X = np.zeros((n, len(sig.STATE)))
+        self._XE = np.zeros((n, len(EXTRA)))
+        self._active = list(range(n))
+        self._io = BatchIO(agents, self._active)
+        self._io.read_state(self._X)
+        self._U = T.copy()
+        self.stack.reference.reset(self._X, trim_schedule(sc))
+        for c in self.stack.controllers:
+            c.reset(T)
+        self._probes, columns = _probes(self.stack.controllers)
+        self._G = np.full((n, len(columns)), np.nan)
+        self._R = self.stack.reference.reference(self._X, 0.0)
+        self._status = [FLYING] * n
+        self._end_tick = [sc.n_ticks] * n
+        self._lim, self._obst = envelope_arrays(sc)
+        self._clearance = np.full(n, np.nan)
+        self._codes = np.zeros(n, dtype=np.int64)
+        self._rec = (Recorder(n, n * (sc.n_ticks // sc.log_divisor + 2), columns)
+                     if self._record else None)
+        self._Xpre = np.zeros_like(self._X)
+        self._XEpre = np.zeros_like(self._XE)
+        self._low: list[int] = []
+        self._near: BatchIO | None = None
+        self._tick = 0
+        self._closed = False
+        return self._result()
 
+    def step(self) -> StepResult:
+        """Advance one controller period (or to the end of the flight)."""
+        if self._tick < 0:
+            raise RuntimeError("call reset() before step()")
+        if self._closed:
+            raise RuntimeError("the flight is over: call reset() to fly again")
+        sc = self.scenario
+        cdiv, n_ticks = sc.controller.rate_divisor, sc.n_ticks
+        while True:
+            stop = self._advance(self._tick)
+            self._tick += 1
+            if stop or self._tick > n_ticks:
+                self._close()
+                break
+            if self._tick % cdiv == 0:
+                break
+        return self._result()
 
-def fly(fleet: Fleet, scenario: Scenario, stack: Stack,
-        log: TelemetryLog | None = None) -> Outcome:
-    """Fly ``scenario`` with ``stack`` from the ICs to termination; append rows to ``log``."""
-    sc = scenario
-    n = len(sc.agents)
-    dt = sc.dt_s
-    cdiv = sc.controller.rate_divisor
-    ldiv = sc.log_divisor
-    T, trims = fleet.reset(sc)
-    agents = fleet.agents
-    X = np.zeros((n, len(sig.STATE)))
-    XEm = np.zeros((n, len(EXTRA)))
-    active = list(range(n))
-    io = BatchIO(agents, active)
-    io.read_state(X)
-    U = T.copy()
-    stack.reference.reset(X, trim_schedule(sc))
-    for c in stack.controllers:
-        c.reset(T)
-    probes = _probes(stack.controllers)
-    G = np.full((n, len(EXTRA_COLUMNS)), np.nan)
-    R = stack.reference.reference(X, 0.0)
-    status = [FLYING] * n
-    end_tick = [sc.n_ticks] * n
-    lim, obst = envelope_arrays(sc)
-    clearance = np.full(n, np.nan)
-    codes = np.zeros(n, dtype=np.int64)
-    rec = _Recorder(n, n * (sc.n_ticks // ldiv + 2)) if log is not None else None
-    Xpre = np.zeros_like(X)
-    XEpre = np.zeros_like(XEm)
-    low: list[int] = []
-    near: BatchIO | None = None
+    def run(self) -> Outcome:
+        """Reset, step to the end and return the outcome."""
+        res = self.reset()
+        while not res.done:
+            res = self.step()
+        return self.outcome()
 
-    def finish(i: int, tick: int, reason: str, read: bool = True) -> None:
-        status[i] = reason
-        end_tick[i] = tick
-        if rec is not None:
+    # -- results ----------------------------------------------------------------------------
+
+    @property
+    def state(self) -> np.ndarray:
+        """The last snapshot of every agent (layout ``signals.STATE``; read-only use)."""
+        return self._X
+
+    @property
+    def reference(self) -> np.ndarray:
+        """The references of the last controller tick (layout ``signals.REF``)."""
+        return self._R
+
+    @property
+    def commands(self) -> np.ndarray:
+        """The commands in force (layout ``signals.CMD``, after clipping)."""
+        return self._U
+
+    def outcome(self) -> Outcome:
+        """Per agent: termination reason, end tick, trim point and obstacle clearance."""
+        clr = [None if math.isnan(c) else float(c) for c in self._clearance]
+        return Outcome(termination=list(self._status), end_tick=list(self._end_tick),
+                       trims=list(self._trims), min_obstacle_clearance_m=clr)
+
+    def telemetry(self) -> pd.DataFrame:
+        """The telemetry table of the finished flight (columns: ``harness.telemetry``)."""
+        if self._rec is None:
+            raise RuntimeError("telemetry was not recorded (record=False)")
+        if not self._closed:
+            raise RuntimeError("the flight is not over yet")
+        log = TelemetryLog(self.scenario.agent_ids, extra_columns=self._rec.extra_columns)
+        self._rec.emit(log, self.scenario.dt_s)
+        return log.to_frame()
+
+    def _result(self) -> StepResult:
+        st = tuple(self._status)
+        term = np.array([s not in (FLYING, TIME_LIMIT) for s in st])
+        trunc = np.array([s == TIME_LIMIT for s in st])
+        return StepResult(tick=max(self._tick, 0), time_s=max(self._tick, 0) * self.scenario.dt_s,
+                          status=st, terminated=term, truncated=trunc)
+
+    # -- the tick loop ----------------------------------------------------------------------
+
+    def _finish(self, i: int, tick: int, reason: str, read: bool = True) -> None:
+        self._status[i] = reason
+        self._end_tick[i] = tick
+        if self._rec is not None:
             if read:
-                BatchIO(agents, [i]).read_extra(XEm)
-            _probe(probes, G)
-            rec.add_final(tick, i, X, XEm, R, G, reason)
+                BatchIO(self.fleet.agents, [i]).read_extra(self._XE)
+            self._probe()
+            self._rec.add_final(tick, i, self._X, self._XE, self._R, self._G, reason)
 
-    for tick in range(sc.n_ticks + 1):
+    def _probe(self) -> None:
+        G = self._G
+        for c, start, k in self._probes:
+            G[:, start:start + k] = c.telemetry()
+
+    def _advance(self, tick: int) -> bool:
+        """One FDM tick; True when the flight is over (no agent left, or the time limit)."""
+        sc = self.scenario
+        agents = self.fleet.agents
+        cdiv, ldiv, dt = sc.controller.rate_divisor, sc.log_divisor, sc.dt_s
+        X, XE, active, rec = self._X, self._XE, self._active, self._rec
         if tick % cdiv == 0:
-            io.read_state(X)
-            if envelope_kernel(X, io.rows, lim, obst, clearance, codes):
-                for i in [int(r) for r in io.rows if codes[r]]:
-                    finish(i, tick, ENVELOPE_REASONS[codes[i]])
+            self._io.read_state(X)
+            if envelope_kernel(X, self._io.rows, self._lim, self._obst, self._clearance,
+                               self._codes):
+                for i in [int(r) for r in self._io.rows if self._codes[r]]:
+                    self._finish(i, tick, ENVELOPE_REASONS[self._codes[i]])
                     active.remove(i)
                 if not active:
-                    break
-                io = BatchIO(agents, active)
-            R = stack.reference.reference(X, tick * dt)
-            for c in stack.controllers:
-                c.step(X, R, U, dt * cdiv)
-            clip_kernel(U)
-            io.write(U, R)  # and R's trim: J1, J2 count from the equilibrium at this height
-        if rec is not None and tick % ldiv == 0 and tick < sc.n_ticks:  # last row: finish()
+                    return True
+                self._io = BatchIO(agents, active)
+            self._R = R = self.stack.reference.reference(X, tick * dt)
+            for c in self.stack.controllers:
+                c.step(X, R, self._U, dt * cdiv)
+            clip_kernel(self._U)
+            self._io.write(self._U, R)  # and R's trim: J1, J2 count from the equilibrium here
+        io = self._io
+        if rec is not None and tick % ldiv == 0 and tick < sc.n_ticks:  # last row: _finish()
             if tick % cdiv:
                 io.read_state(X)  # between controller ticks: commands and reference are held
-            io.read_extra(XEm)
-            _probe(probes, G)
-            rec.add(tick, io.rows, X, XEm, R, G)
+            io.read_extra(XE)
+            self._probe()
+            rec.add(tick, io.rows, X, XE, self._R, self._G)
         if tick == sc.n_ticks:
-            break
+            return True
         if tick % cdiv == 0:  # agents close to the ground: keep their state of every tick
-            low = [i for i in active if X[i, sig.H] < NEAR_GROUND_M]
-            near = BatchIO(agents, low) if low else None
+            self._low = [i for i in active if X[i, sig.H] < NEAR_GROUND_M]
+            self._near = BatchIO(agents, self._low) if self._low else None
+        near, low = self._near, self._low
         if near is not None:
-            near.read_state(Xpre)
-            near.read_extra(XEpre)
+            near.read_state(self._Xpre)
+            near.read_extra(self._XEpre)
         for run in io.steppers:
             run()
         if io.any_contact():
             touched = io.contact_rows()
             one = BatchIO(agents, touched)
             one.read_state(X)
-            one.read_extra(XEm)
+            one.read_extra(XE)
             for i in touched:
                 if near is not None and i in low:
                     # classify on the contact flags, but log and measure the last state before
                     # the wheels touched: after the step the gear force has already acted
-                    reason = classify_contact(Xpre[i], XEm[i], sc.limits.max_sink_rate_mps)
-                    X[i], XEm[i] = Xpre[i], XEpre[i]
-                    finish(i, tick, reason, read=False)
+                    reason = classify_contact(self._Xpre[i], XE[i], sc.limits.max_sink_rate_mps)
+                    X[i], XE[i] = self._Xpre[i], self._XEpre[i]
+                    self._finish(i, tick, reason, read=False)
                 else:
-                    reason = classify_contact(X[i], XEm[i], sc.limits.max_sink_rate_mps)
-                    finish(i, tick + 1, reason, read=False)
+                    reason = classify_contact(X[i], XE[i], sc.limits.max_sink_rate_mps)
+                    self._finish(i, tick + 1, reason, read=False)
                 active.remove(i)
             if not active:
-                break
-            io = BatchIO(agents, active)
-            low = [i for i in low if i in active]
-            near = BatchIO(agents, low) if low else None
-    if active:
-        io.read_state(X)  # the final tick need not be a controller tick
-    for i in active:
-        finish(i, sc.n_ticks, TIME_LIMIT)
-    if rec is not None:
-        rec.emit(log, dt)
-    clr = [None if math.isnan(c) else float(c) for c in clearance]
-    return Outcome(termination=status, end_tick=end_tick, trims=trims,
-                   min_obstacle_clearance_m=clr)
+                return True
+            self._io = BatchIO(agents, active)
+            self._low = [i for i in low if i in active]
+            self._near = BatchIO(agents, self._low) if self._low else None
+        return False
+
+    def _close(self) -> None:
+        """End the flight: agents still flying are truncated at the time limit."""
+        if self._active:
+            self._io.read_state(self._X)  # the final tick need not be a controller tick
+        for i in list(self._active):
+            self._finish(i, self.scenario.n_ticks, TIME_LIMIT)
+        self._active.clear()
+        self._closed = True

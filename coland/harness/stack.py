@@ -1,67 +1,121 @@
-"""Build the reference layer and controller stack a scenario asks for.
+"""Build the reference layer and the controller stack a scenario asks for.
 
-The longitudinal controller is chosen by ``controller.longitudinal``: ``pid`` (the baseline
-elevator-only glide-slope autopilot) or ``fuzzy`` (the paper's fuzzy elevator/TVC allocator);
-the autothrottle and the lateral hold always fly.
+The longitudinal controller is chosen by ``controller.longitudinal``: ``fuzzy`` (the paper's
+fuzzy elevator/TVC allocator), ``pid`` (the elevator-only baseline), a user's controller named
+``"package.module:ClassName"`` (built with ``[controller.custom]`` as keyword arguments), or an
+instance passed from Python. The autothrottle and the lateral hold always fly after it. Each
+component is built from its own config (``from_config``); nothing is copied field by field.
 """
 
 from __future__ import annotations
 
-import dataclasses
+import importlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from coland.controllers.autothrottle import Autothrottle
-from coland.controllers.coordination import (
-    CONSENSUS,
-    LEADER_FOLLOWER,
-    CoordinationParams,
-    Coordinator,
-)
-from coland.controllers.fuzzy.allocator import FuzzyAllocator
+from coland.controllers.base import Controller
+from coland.controllers.coordination import Coordinator
 from coland.controllers.glide import GlideSlope
 from coland.controllers.lateral import LateralHold
 from coland.controllers.pid import PidLongitudinal
-from coland.harness.scenario import Scenario, adjacency_matrix, params_vector
-from coland.harness.simulator import Stack
+from coland.controllers.trim_schedule import TrimSchedule
+from coland.harness.scenario import Scenario, ScenarioError
 
 
-def build_stack(sc: Scenario) -> Stack:
-    """The reference layer and controllers for ``sc`` (fresh objects, reset by the fleet)."""
+class Reference:
+    """What the reference layer looks like: ``reset(X0, schedule)``, then
+    ``reference(X, t) -> R`` (layout ``signals.REF``) once per controller tick."""
+
+    def reset(self, X0: np.ndarray, schedule: TrimSchedule) -> None:  # pragma: no cover
+        """Anchor on the initial snapshot; keep the agents' trim schedule."""
+
+    def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:  # pragma: no cover
+        """Reference matrix (layout ``signals.REF``)."""
+        raise NotImplementedError
+
+
+@dataclass
+class Stack:
+    """A reference layer and the controllers that share the command matrix, in order."""
+
+    reference: Reference
+    controllers: Sequence[Controller]
+
+
+def build_stack(sc: Scenario, longitudinal: Controller | None = None) -> Stack:
+    """The reference layer and controllers for ``sc`` (fresh objects, reset by the simulator).
+
+    ``longitudinal``: a controller instance to fly instead of the one the scenario names.
+
+    Raises:
+        ScenarioError: a user's controller cannot be imported or built (one line).
+    """
+    cfg = sc.controller
+    if longitudinal is None:
+        longitudinal = _longitudinal(sc)
+    check_controller(longitudinal, "the longitudinal controller")
+    return Stack(reference=build_reference(sc),
+                 controllers=[longitudinal, Autothrottle.from_config(cfg.autothrottle),
+                              LateralHold.from_config(cfg.lateral)])
+
+
+def _longitudinal(sc: Scenario) -> Controller:
     cfg = sc.controller
     if cfg.longitudinal == "pid":
-        longitudinal = PidLongitudinal(**dataclasses.asdict(cfg.pid))
-    elif cfg.longitudinal == "fuzzy":
-        fz = cfg.fuzzy
-        longitudinal = FuzzyAllocator(np.array(params_vector(fz.params)), fz.k_h_degpm,
-                                      fz.gamma_cmd_limit_deg, fz.backend, fz.k_q_s)
-    else:  # pragma: no cover - the scenario loader admits only known names
-        raise ValueError(f"unknown longitudinal controller {cfg.longitudinal!r}")
-    return Stack(
-        reference=_reference(sc),
-        controllers=[longitudinal, Autothrottle(**dataclasses.asdict(cfg.autothrottle)),
-                     LateralHold(**dataclasses.asdict(cfg.lateral))],
-    )
+        return PidLongitudinal.from_config(cfg.pid)
+    if cfg.longitudinal == "fuzzy":
+        return cfg.fuzzy.build()
+    return load_controller(cfg.longitudinal, cfg.custom, f"scenario {sc.name!r}: controller")
 
 
-def _reference(sc: Scenario) -> GlideSlope | Coordinator:
+def load_controller(target: str, kwargs: dict[str, Any], where: str = "controller") -> Controller:
+    """Import ``"package.module:ClassName"`` (from ``sys.path``) and build it with ``kwargs``.
+
+    Raises:
+        ScenarioError: the module or class is missing, the arguments do not fit, or the object
+            is not a controller (``reset(trim)`` and ``step(X, R, U, dt_s)``).
+    """
+    module_name, _, class_name = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as exc:  # noqa: BLE001 - a user's module may raise anything on import
+        raise ScenarioError(f"{where}.longitudinal: cannot import module {module_name!r}: "
+                            f"{type(exc).__name__}: {exc}") from None
+    cls = getattr(module, class_name, None)
+    if cls is None or not callable(cls):
+        raise ScenarioError(f"{where}.longitudinal: module {module_name!r} has no class "
+                            f"{class_name!r}")
+    try:
+        obj = cls(**kwargs)
+    except Exception as exc:  # noqa: BLE001 - a user's constructor may raise anything
+        raise ScenarioError(f"{where}.custom: {target}({_kwargs(kwargs)}) failed: "
+                            f"{type(exc).__name__}: {exc}") from None
+    check_controller(obj, f"{where}.longitudinal: {target}")
+    return obj
+
+
+def check_controller(obj: Any, what: str) -> None:
+    """ScenarioError unless ``obj`` has the controller protocol's ``reset`` and ``step``."""
+    missing = [m for m in ("reset", "step") if not callable(getattr(obj, m, None))]
+    if missing:
+        raise ScenarioError(f"{what} is not a controller: it has no {' or '.join(missing)}() "
+                            "(see coland.controllers.base.Controller)")
+
+
+def _kwargs(kwargs: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
+
+
+def build_reference(sc: Scenario) -> GlideSlope | Coordinator:
     """The reference layer: each agent's own glide, or the coordination layer."""
     c = sc.coordination
     if c.mode == "none":
-        return GlideSlope(sc.glide.gamma_deg, sc.glide.speed_mps)
-    ids = sc.agent_ids
-    params = CoordinationParams(
-        mode=CONSENSUS if c.mode == "consensus" else LEADER_FOLLOWER,
-        leader=ids.index(c.leader) if c.leader else 0,
-        adjacency=np.array(adjacency_matrix(sc)),
-        offsets_m=np.array([a.offset_m for a in sc.agents]),
-        k_consensus_ps=c.k_consensus_ps, lambda1_ps2=c.lambda1_ps2, lambda2_ps=c.lambda2_ps,
-        k_obstacle=c.k_obstacle, obstacle_radius_m=c.obstacle_radius_m,
-        gamma_deg=sc.glide.gamma_deg, speed_mps=sc.glide.speed_mps,
-        max_sink_mps=c.max_sink_mps, max_climb_mps=c.max_climb_mps,
-        max_accel_mps2=c.max_accel_mps2, flare_height_m=c.flare_height_m,
-        touchdown_sink_mps=c.touchdown_sink_mps, gear_height_m=c.gear_height_m,
-        gamma_lead_s=c.gamma_lead_s)
+        return GlideSlope.from_config(sc.glide)
     ob = sc.obstacle
     obstacle = None if ob is None else (ob.x_m, ob.top_m, ob.length_m)
-    return Coordinator(params, sc.dt_s * sc.controller.rate_divisor, obstacle)
+    return Coordinator(c, sc.glide, sc.agent_ids, [a.offset_m for a in sc.agents],
+                       sc.dt_s * sc.controller.rate_divisor, obstacle)

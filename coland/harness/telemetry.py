@@ -4,21 +4,26 @@
 The telemetry table is the one record of a run: metrics, replays and plots are computed from it,
 never from the live simulation. One row is one agent at one tick. Columns start
 ``tick,time_s,agent``, units are in the column names, and the canonical order is :data:`COLUMNS`
-with any extra float columns (e.g. fuzzy-controller signals) inserted before ``status``.
+with the extra float columns that the flying components declare (a controller's ``TELEMETRY``
+names, e.g. the fuzzy allocator's FIS signals) inserted before ``status``.
 
-Files are plain CSV (header line, ``\\n`` line endings, UTF-8). Floats are written in their
-shortest round-trip representation, so :func:`read_telemetry` restores every float64 bit for bit,
-including ``NaN``, ``inf`` and ``-0.0``; the same frame always gives the same bytes.
+A flight records raw SI rows into a :class:`Recorder` (the tick loop only copies three small
+matrices per logged tick); :meth:`Recorder.emit` converts them once into a :class:`TelemetryLog`,
+whose :meth:`TelemetryLog.to_frame` is the table.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from coland.controllers.fuzzy.allocator import FIS_COLUMNS
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
+from coland.harness.fdm import EXTRA
+from coland.harness.fdm import E as XE
 
 COLUMNS: tuple[str, ...] = (
     "tick",
@@ -85,9 +90,9 @@ UNITS: dict[str, str] = {
 }
 """Short description and unit of every core column (for documentation)."""
 
-#: Extra float columns every coland run writes (after ``J2_cum``): the fuzzy allocator's crisp
-#: FIS inputs (in the FIS's own units) and outputs before saturation; NaN when the baseline flies.
-EXTRA_COLUMNS: tuple[str, ...] = FIS_COLUMNS
+#: Units of the extra columns of the components coland ships (a component declares its columns
+#: in its ``TELEMETRY`` tuple; the fuzzy allocator's are its crisp FIS inputs, in the FIS's own
+#: units, and outputs before saturation).
 UNITS.update({
     "fis_tvc_in1": "TVC FIS input 1: hdot - hdot_cmd [m/s]",
     "fis_tvc_in2": "TVC FIS input 2: gamma - gamma_cmd [deg]",
@@ -96,6 +101,9 @@ UNITS.update({
     "fis_ele_in2": "elevator FIS input 2: alpha - alpha_trim [deg]",
     "fis_ele_out_deg": "elevator FIS output: elevator increment before saturation [deg]",
 })
+FLYING = "flying"
+RAD2DEG = 180.0 / math.pi
+RAD2_TO_DEG2 = RAD2DEG * RAD2DEG
 
 INT_COLUMNS: tuple[str, ...] = ("tick", "wow")
 STR_COLUMNS: tuple[str, ...] = ("agent", "status")
@@ -277,3 +285,91 @@ def _concat(chunks: list[np.ndarray], dtype: type) -> np.ndarray:
     if not chunks:
         return np.empty(0, dtype=dtype)
     return np.concatenate(chunks).astype(dtype, copy=False)
+
+
+@kernel
+def _record(buf: np.ndarray, n: int, tick: int, rows: np.ndarray, X: np.ndarray,
+            XEm: np.ndarray, R: np.ndarray, G: np.ndarray) -> None:
+    ns, ne, nr, ng = X.shape[1], XEm.shape[1], R.shape[1], G.shape[1]
+    for j in range(rows.shape[0]):
+        i = rows[j]
+        b = buf[n + j]
+        b[0] = tick
+        b[1] = i
+        for k in range(ns):
+            b[2 + k] = X[i, k]
+        for k in range(ne):
+            b[2 + ns + k] = XEm[i, k]
+        for k in range(nr):
+            b[2 + ns + ne + k] = R[i, k]
+        for k in range(ng):
+            b[2 + ns + ne + nr + k] = G[i, k]
+
+
+class Recorder:
+    """Raw SI rows (tick, agent, X, FDM extras, R, controller columns) in a growing
+    preallocated array.
+
+    Converting to telemetry columns (degrees, names) happens once, vectorised, at the end:
+    per logged tick the loop only copies three small matrices.
+    """
+
+    def __init__(self, n_agents: int, capacity: int, extra_columns: Sequence[str] = ()) -> None:
+        self.extra_columns = tuple(extra_columns)
+        self._w = 2 + len(sig.STATE) + len(EXTRA) + len(sig.REF) + len(self.extra_columns)
+        self._buf = np.empty((max(capacity, 16), self._w))
+        self._n = 0
+        self._final: dict[int, str] = {}
+        self._block: tuple[int, int, np.ndarray] = (-1, 0, np.zeros(0, dtype=np.intp))
+
+    def add(self, tick: int, rows: np.ndarray, X: np.ndarray, XEm: np.ndarray,
+            R: np.ndarray, G: np.ndarray) -> None:
+        k = len(rows)
+        if self._n + k > len(self._buf):
+            self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
+        _record(self._buf, self._n, tick, rows, X, XEm, R, G)
+        self._block = (tick, self._n, rows)
+        self._n += k
+
+    def add_final(self, tick: int, i: int, X: np.ndarray, XEm: np.ndarray, R: np.ndarray,
+                  G: np.ndarray, reason: str) -> None:
+        one = np.array([i], dtype=np.intp)
+        t0, start, rows = self._block
+        if t0 == tick and i in rows:  # already logged as flying at this tick: that row ends it
+            at = start + int(np.flatnonzero(rows == i)[0])
+            _record(self._buf, at, tick, one, X, XEm, R, G)
+            self._final[at] = reason
+            return
+        self._final[self._n] = reason
+        self.add(tick, one, X, XEm, R, G)
+
+    def emit(self, log: TelemetryLog, dt_s: float) -> None:
+        """Append every recorded row to ``log`` (made with this recorder's extra columns)."""
+        b = self._buf[:self._n]
+        ns, ne = len(sig.STATE), len(EXTRA)
+        nr = len(sig.REF)
+        x = b[:, 2:2 + ns]
+        e = b[:, 2 + ns:2 + ns + ne]
+        r = b[:, 2 + ns + ne:2 + ns + ne + nr]
+        g = b[:, 2 + ns + ne + nr:]
+        ticks = b[:, 0].astype(np.int64)
+        status = [FLYING] * self._n
+        for row, reason in self._final.items():
+            status[row] = reason
+        log.append(ticks, ticks * dt_s, b[:, 1].astype(np.intp), {
+            "x_m": x[:, sig.X_], "y_m": x[:, sig.Y_], "h_m": x[:, sig.H],
+            "speed_mps": x[:, sig.V], "alpha_deg": x[:, sig.ALPHA] * RAD2DEG,
+            "alpha_trim_deg": r[:, sig.ALPHA_TRIM] * RAD2DEG,
+            "gamma_deg": x[:, sig.GAMMA] * RAD2DEG, "theta_deg": x[:, sig.THETA] * RAD2DEG,
+            "phi_deg": x[:, sig.PHI] * RAD2DEG, "psi_deg": x[:, sig.PSI] * RAD2DEG,
+            "q_degps": x[:, sig.Q] * RAD2DEG, "hdot_mps": x[:, sig.HDOT],
+            "nz_g": e[:, XE["nz_g"]], "elevator_deg": e[:, XE["elevator_rad"]] * RAD2DEG,
+            "elevator_trim_deg": r[:, sig.ELEV_TRIM] * RAD2DEG,
+            "tvc_deg": e[:, XE["tvc_rad"]] * RAD2DEG, "throttle": e[:, XE["throttle"]],
+            "thrust_n": e[:, XE["thrust_n"]], "h_ref_m": r[:, sig.H_REF],
+            "hdot_ref_mps": r[:, sig.HDOT_REF], "h_cons_m": r[:, sig.H_CONS],
+            "wow": e[:, XE["wow_main"]].astype(np.int64),
+            "J1_cum": e[:, XE["J1_rad2s"]] * RAD2_TO_DEG2,
+            "J2_cum": e[:, XE["J2_rad2s"]] * RAD2_TO_DEG2,
+            **{name: g[:, k] for k, name in enumerate(self.extra_columns)},
+        }, status)

@@ -16,7 +16,8 @@ def pareto_figure(history_df: pd.DataFrame, pareto_df: pd.DataFrame,
 
     Feasible evaluations are blue dots, infeasible ones (flown, Table 2 violated) grey crosses;
     evaluations whose flight failed so badly that J1/J2 are the failure value
-    (``fail_value``: ``coland.tuning.problem.F_FAIL``) cannot be placed and are counted in the legend instead. The front
+    (``fail_value``: ``coland.tuning.problem.F_FAIL``) cannot be placed and are counted in the
+    legend instead. The front
     (``pareto_df``, non-dominated feasible set) is joined by a step line in J1 order. Axes are
     logarithmic when the plotted values span more than two decades (and are all positive).
 

@@ -23,7 +23,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 from matplotlib.ticker import ScalarFormatter  # noqa: E402
 
-from coland.harness.scenario import Obstacle  # noqa: E402
+from coland.harness.scenario import Obstacle
 
 PAPER_WIDTH_IN = 7.0
 """Width of every run figure [in]: a two-column paper page."""

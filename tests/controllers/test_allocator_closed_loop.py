@@ -7,7 +7,7 @@ import pytest
 
 from coland.api import run_scenario
 from coland.controllers.fuzzy import engine, spec
-from coland.harness.scenario import params_vector
+from coland.controllers.fuzzy.config import params_vector
 from coland.records.telemetry_csv import read_telemetry
 
 

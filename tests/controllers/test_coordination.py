@@ -8,12 +8,8 @@ import dataclasses
 import pytest
 
 from coland.api import run_scenario
-from coland.harness.scenario import (
-    AgentIC,
-    CoordinationConfig,
-    ScenarioError,
-    load_scenario,
-)
+from coland.controllers.coordination import CoordinationConfig
+from coland.harness.scenario import AgentIC, ScenarioError, load_scenario
 
 
 @pytest.fixture(scope="module")

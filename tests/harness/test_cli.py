@@ -5,7 +5,6 @@ import re
 import subprocess
 import sys
 from datetime import UTC, datetime
-from importlib import resources
 from pathlib import Path
 
 import pytest
@@ -14,7 +13,7 @@ from click.testing import CliRunner
 import coland.api as run_mod
 from coland.api import run_scenario
 from coland.cli import main as cli
-from coland.harness.scenario import load_scenario
+from coland.harness.scenario import load_scenario, read_source
 from coland.records.rundir import partial_path
 
 COLAND = Path(sys.executable).parent / "coland"
@@ -29,7 +28,7 @@ def _coland(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 
 def _shipped_text(name: str = "scenario1") -> str:
-    return resources.files("coland.scenarios").joinpath(f"{name}.toml").read_text()
+    return read_source(name)[0]
 
 
 def _bad_file(tmp_path: Path, old: str, new: str) -> str:
@@ -118,7 +117,8 @@ def test_bad_input_in_process_exit_code_and_single_line():
     assert res.exit_code == 2, f"exit 2 in process: {res.output}"
     assert res.stderr.strip().splitlines() == [
         "coland: error: scenario 'scenario1': controller.longitudinal: must be one of pid, "
-        "fuzzy (got 'nosuch')"], "one line: program, field, expected, found"
+        "fuzzy or 'package.module:ClassName' (got 'nosuch')"], (
+            "one line: program, field, expected, found")
     assert res.stdout == "", "nothing on stdout"
 
 

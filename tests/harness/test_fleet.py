@@ -14,10 +14,9 @@ import pandas as pd
 import pytest
 
 from coland.api import run_scenario
-from coland.harness.scenario import CoordinationConfig, Limits, load_scenario
-from coland.harness.simulator import Fleet, fly
-from coland.harness.stack import build_stack
-from coland.harness.telemetry import TelemetryLog
+from coland.controllers.coordination import CoordinationConfig
+from coland.harness.scenario import Limits, load_scenario
+from coland.harness.simulator import Fleet, Simulator
 from coland.records.telemetry_csv import write_csv
 
 SINK = 46.0 * math.sin(math.radians(3.0))
@@ -32,10 +31,9 @@ def _pid(sc):
 
 
 def _fly(sc, fleet=None):
-    fleet = fleet or Fleet(sc.aircraft, len(sc.agents), sc.dt_s)
-    log = TelemetryLog(sc.agent_ids)
-    out = fly(fleet, sc, build_stack(sc), log)
-    return out, log.to_frame()
+    sim = Simulator(sc, fleet=fleet)
+    out = sim.run()
+    return out, sim.telemetry()
 
 
 @pytest.fixture(scope="module")

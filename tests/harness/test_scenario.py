@@ -6,12 +6,12 @@ from pathlib import Path
 import pytest
 
 from coland.harness.scenario import (
-    SHIPPED,
     AgentIC,
     Scenario,
     ScenarioError,
     load_scenario,
     scenario_from_dict,
+    shipped_names,
 )
 
 TABLE4_ALTITUDES_M = {"A1": 560.0, "A2": 460.0, "A3": 510.0}
@@ -71,10 +71,10 @@ BAD_FILES = [
 ]
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", shipped_names())
 def test_shipped_scenarios_load_with_consistent_time_base(name):
     sc = load_scenario(name)
-    assert sc.name == name, "a shipped scenario's name is its file name"
+    assert sc.name == name.split(".v")[0], "a shipped scenario's name is its file name"
     assert sc.dt_s == 1.0 / sc.rate_hz, "dt_s is 1 / rate_hz"
     assert sc.n_ticks == round(sc.duration_s * sc.rate_hz) == 320 * 120, "320 s at 120 Hz"
     assert abs(sc.n_ticks * sc.dt_s - sc.duration_s) <= sc.dt_s / 2, "n_ticks spans duration_s"
@@ -82,7 +82,7 @@ def test_shipped_scenarios_load_with_consistent_time_base(name):
     assert sc.rate_hz % sc.log_divisor == 0, "log rate divides base rate"
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", shipped_names())
 def test_shipped_agents_match_table4(name):
     sc = load_scenario(name)
     assert {a.id: a.altitude_m for a in sc.agents} == TABLE4_ALTITUDES_M, "Table 4 altitudes"
@@ -114,7 +114,7 @@ def test_n_ticks_rounds_duration_to_the_nearest_tick():
     assert sc.replace(rate_hz=60).dt_s == 1.0 / 60, "dt_s follows rate_hz"
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", shipped_names())
 def test_to_dict_round_trips(name):
     sc = load_scenario(name)
     assert scenario_from_dict(sc.to_dict()) == sc, "from_dict(to_dict(sc)) == sc"

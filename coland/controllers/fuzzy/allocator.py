@@ -39,6 +39,7 @@ from coland.controllers.jit import kernel
 FIS_COLUMNS = ("fis_tvc_in1", "fis_tvc_in2", "fis_tvc_out_deg", "fis_ele_in1", "fis_ele_in2",
                "fis_ele_out_deg")
 BACKENDS = ("fast", "skfuzzy")
+_TELEMETRY_ORDER = np.array([0, 2, 4, 1, 3, 5])  # the buffer's columns in FIS_COLUMNS order
 _RAD2DEG = 180.0 / math.pi
 
 
@@ -76,9 +77,8 @@ def _rows_of(s: spec.Sampled, rows: np.ndarray) -> spec.Sampled:
 class FuzzyAllocator:
     """Elevator + TVC from the two FIS, batched over agents (one parameter row per agent)."""
 
-    #: the rows of :meth:`telemetry`'s columns, in the order of the internal buffer
-    TELEMETRY = ("fis_tvc_in1", "fis_ele_in1", "fis_tvc_in2", "fis_ele_in2", "fis_tvc_out_deg",
-                 "fis_ele_out_deg")
+    #: the telemetry columns this controller declares (:meth:`telemetry`'s columns)
+    TELEMETRY = FIS_COLUMNS
 
     def __init__(self, params: np.ndarray, k_h_degpm: float, gamma_cmd_limit_deg: float,
                  backend: str = "fast", k_q_s: float = 0.0) -> None:
@@ -113,7 +113,8 @@ class FuzzyAllocator:
             self._sample(n)
         self._trim_t = np.ascontiguousarray(trim[:, sig.TVC])
         self.B = np.zeros((3, 2 * n))  # input 1, input 2, output; TVC rows then elevator rows
-        self._view = self.B.reshape(6, n).T  # (n × 6) in TELEMETRY order, no copy
+        # (n × 6) views of B: (tvc in1, ele in1, tvc in2, ele in2, tvc out, ele out) → TELEMETRY
+        self._view = self.B.reshape(6, n).T
         if self.backend == "skfuzzy":
             from coland.controllers.fuzzy.reference import evaluate_reference
             self._eval = evaluate_reference
@@ -133,5 +134,5 @@ class FuzzyAllocator:
         _apply(U, B, X, R, self._trim_t, self.k_q)
 
     def telemetry(self) -> np.ndarray:
-        """Last FIS inputs and outputs, (n_agents × 6) in :attr:`TELEMETRY` order (a view)."""
-        return self._view
+        """Last FIS inputs and outputs, (n_agents × 6) in :attr:`TELEMETRY` order."""
+        return self._view[:, _TELEMETRY_ORDER]

@@ -26,6 +26,8 @@ ratio of the output. :data:`VARIABLES` names them with their bounds, in one plac
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -127,9 +129,26 @@ def check_vector(x: np.ndarray) -> np.ndarray:
     return a
 
 
-def _shipped_vector(path: Path) -> np.ndarray:
-    """The vector of a shipped parameter file (the package's own file: a defect here is a
-    packaging error, not a user's; user files go through ``harness.params.load_params``)."""
+SHIPPED = {"tuned": TUNED_FILE, "hand-tuned": None}
+"""The parameter vectors coland ships, by name: ``tuned`` (:data:`TUNED_FILE`, the default
+controller) and ``hand-tuned`` (:data:`HAND_TUNED`, the vector it replaced)."""
+
+
+def shipped_vector(name: str) -> np.ndarray:
+    """The vector of a shipped parameter set (a copy). The package's own file is read here, at
+    the first call, never at import: a defect in it is a packaging error, not a user's (user
+    files go through :func:`coland.records.params.load_params`)."""
+    if name not in SHIPPED:
+        raise ValueError(f"unknown shipped parameter set {name!r} (shipped: "
+                         f"{', '.join(SHIPPED)})")
+    return _shipped(name).copy()
+
+
+@functools.cache
+def _shipped(name: str) -> np.ndarray:
+    path = SHIPPED[name]
+    if path is None:
+        return HAND_TUNED.copy()
     doc = json.loads(path.read_text(encoding="utf-8"))
     values = doc["variables"]
     if sorted(values) != sorted(NAMES):
@@ -137,11 +156,19 @@ def _shipped_vector(path: Path) -> np.ndarray:
     return check_vector(np.array([float(values[n]) for n in NAMES]))[0]
 
 
-TUNED = _shipped_vector(TUNED_FILE)
-"""The NSGA-II vector of :data:`TUNED_FILE`, in vector order (``--params tuned``)."""
+def vector_sha256(x: np.ndarray) -> str:
+    """Content hash of a parameter vector: SHA-256 of its values as float64 bytes (spec order),
+    so two vectors have the same hash exactly when every bit agrees."""
+    a = check_vector(x)[0]
+    return hashlib.sha256(np.ascontiguousarray(a, dtype="<f8").tobytes()).hexdigest()
 
-DEFAULT = TUNED.copy()
-"""The default controller's vector: the shipped NSGA-II one (:data:`TUNED`)."""
+
+def __getattr__(name: str) -> np.ndarray:
+    """``TUNED`` (the NSGA-II vector of :data:`TUNED_FILE`, ``--params tuned``) and ``DEFAULT``
+    (the default controller's vector: the tuned one), read on first use (PEP 562)."""
+    if name in ("TUNED", "DEFAULT"):
+        return _shipped("tuned").copy()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,207 @@
+"""Scenario files: TOML → the frozen dataclasses of :mod:`.schema`, and the shipped scenarios.
+
+``load_scenario(path_or_name)`` is the one loader; errors are :class:`ScenarioError` naming the
+file and the field (``agents[1].altitude_m``). Unknown keys, wrong types, missing required keys,
+NaN and out-of-range values are errors.
+
+Shipped scenarios are versioned files ``coland/scenarios/<name>.v<k>.toml``: a change of
+behaviour is a new version, never an edit. The name ``scenario1`` resolves to its latest version,
+``scenario1.v1`` to that one (:func:`resolve_shipped`); a test pins what each version flies.
+
+``[controller.fuzzy] params`` is a table of the 10 fuzzy parameters (missing ones are taken from
+the shipped set named by ``params_name``, default ``tuned``) or the name of a shipped set
+(``params = "tuned"``), which the scenario may pin by its hash (``params_sha256``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import tomllib
+import types
+import typing
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from coland.controllers.fuzzy import spec
+from coland.controllers.fuzzy.config import FuzzyConfig
+from coland.harness.scenario.schema import Scenario, ScenarioError
+from coland.harness.scenario.validate import type_name
+
+_VERSIONED = re.compile(r"^(?P<name>[A-Za-z0-9][A-Za-z0-9_+-]*)\.v(?P<version>[1-9][0-9]*)$")
+
+
+class _BuildError(Exception):
+    def __init__(self, field_name: str, message: str) -> None:
+        super().__init__(f"{field_name}: {message}")
+
+
+def _convert(value: Any, tp: Any, name: str) -> Any:
+    origin = typing.get_origin(tp)
+    if origin in (types.UnionType, typing.Union):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _convert(value, args[0], name)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise _BuildError(name, f"expected a table, got {type(value).__name__}")
+        return _build(tp, value, name + ".")
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise _BuildError(name, f"expected a table, got {type(value).__name__}")
+        return dict(value)
+    if origin is tuple:
+        (item,) = [a for a in typing.get_args(tp) if a is not Ellipsis]
+        if not isinstance(value, list):
+            raise _BuildError(name, f"expected an array of tables, got {type(value).__name__}")
+        return tuple(_convert(v, item, f"{name}[{i}]") for i, v in enumerate(value))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise _BuildError(name, f"expected a number, got {type(value).__name__} {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise _BuildError(name, f"expected an integer, got {type(value).__name__} {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise _BuildError(name, f"expected a string, got {type(value).__name__} {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise _BuildError(name, f"expected true or false, got {value!r}")
+        return value
+    raise _BuildError(name, f"unsupported type {type_name(tp)}")  # pragma: no cover
+
+
+def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        raise _BuildError(f"{prefix}{unknown[0]}",
+                          f"unknown key (expected one of: {', '.join(fields)})")
+    if cls is FuzzyConfig:
+        data = _named_params(data, prefix)
+    kwargs: dict[str, Any] = {}
+    for fname, f in fields.items():
+        if fname in data:
+            kwargs[fname] = _convert(data[fname], hints[fname], prefix + fname)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise _BuildError(prefix + fname, "required key is missing")
+    if cls is Scenario:
+        # Scenario.__post_init__ validates the whole tree; report with field names here instead.
+        obj = object.__new__(cls)
+        for fname, f in fields.items():
+            if fname in kwargs:
+                val = kwargs[fname]
+            elif f.default is not dataclasses.MISSING:
+                val = f.default
+            else:
+                val = f.default_factory()
+            object.__setattr__(obj, fname, val)
+        errors = obj.errors()
+        if errors:
+            raise _BuildError(errors[0].split(":", 1)[0], errors[0].split(":", 1)[1].strip())
+        return obj
+    return cls(**kwargs)
+
+
+
+
+def _named_params(data: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """``[controller.fuzzy]`` with ``params`` as a shipped name or a (partial) table turned into
+    a full table of values and the name it came from."""
+    data = dict(data)
+    params = data.get("params")
+    name = data.get("params_name")
+    if isinstance(params, str):
+        if name is not None and name != params:
+            raise _BuildError(prefix + "params_name", f"{name!r} contradicts params = {params!r}")
+        name = params
+        params = {}
+    elif params is not None and not isinstance(params, dict):
+        raise _BuildError(prefix + "params", f"expected a table or the name of a shipped set, "
+                          f"got {type(params).__name__} {params!r}")
+    elif params is not None and name is None:
+        name = ""  # values given: they come from no shipped set unless it is named
+    if name is None:
+        name = "tuned"
+    if name and name not in spec.SHIPPED:
+        raise _BuildError(prefix + ("params" if isinstance(data.get("params"), str)
+                                    else "params_name"),
+                          f"must be one of {', '.join(spec.SHIPPED)} (got {name!r})")
+    base = dict(zip(spec.NAMES, spec.shipped_vector(name or "tuned").tolist(), strict=True))
+    unknown = [k for k in (params or {}) if k not in base]
+    if unknown:
+        raise _BuildError(f"{prefix}params.{unknown[0]}",
+                          f"unknown key (expected one of: {', '.join(spec.NAMES)})")
+    data["params"] = {**base, **(params or {})}
+    data["params_name"] = name
+    return data
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:
+    """Build and validate a :class:`Scenario` from a TOML-shaped dict; errors name ``source``."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: expected a table, got {type(data).__name__}")
+    try:
+        return _build(Scenario, data, "")
+    except _BuildError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def shipped_scenarios() -> dict[str, list[int]]:
+    """Every shipped scenario name with its versions, oldest first."""
+    out: dict[str, list[int]] = {}
+    for entry in resources.files("coland.scenarios").iterdir():
+        stem = entry.name.removesuffix(".toml")
+        m = _VERSIONED.match(stem)
+        if entry.name.endswith(".toml") and m:
+            out.setdefault(m["name"], []).append(int(m["version"]))
+    return {k: sorted(v) for k, v in sorted(out.items())}
+
+
+def resolve_shipped(name: str) -> str | None:
+    """The versioned name (``scenario1.v1``) a shipped name or version stands for, or None when
+    ``name`` is not shipped."""
+    shipped = shipped_scenarios()
+    m = _VERSIONED.match(name)
+    if m:
+        return name if int(m["version"]) in shipped.get(m["name"], []) else None
+    return f"{name}.v{shipped[name][-1]}" if name in shipped else None
+
+
+def shipped_names() -> list[str]:
+    """Every name a shipped scenario answers to: each name and each of its versions."""
+    return [n for name, versions in shipped_scenarios().items()
+            for n in (name, *(f"{name}.v{v}" for v in versions))]
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """Load a scenario from a TOML file, or a shipped one by name (``scenario1`` = its latest
+    version, ``scenario1.v1``)."""
+    text, source = read_source(path_or_name)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    return scenario_from_dict(data, source)
+
+
+def read_source(path_or_name: str | Path) -> tuple[str, str]:
+    """The TOML text of a scenario file or shipped name, and how to name it in messages."""
+    version = resolve_shipped(str(path_or_name)) if isinstance(path_or_name, str) else None
+    if version is not None:
+        res = resources.files("coland.scenarios").joinpath(f"{version}.toml")
+        return res.read_text(encoding="utf-8"), f"{version} (shipped)"
+    p = Path(path_or_name)
+    if not p.exists():
+        names = ", ".join(shipped_scenarios())
+        raise ScenarioError(f"{p}: no such scenario file; shipped scenarios: {names}")
+    if p.is_dir():
+        raise ScenarioError(f"{p}: is a folder, expected a .toml scenario file")
+    try:
+        return p.read_text(encoding="utf-8"), str(p)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{p}: cannot be read: {exc}") from None
