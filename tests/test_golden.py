@@ -1,7 +1,7 @@
-"""Golden regression: the shipped scenarios' metrics stay within their physical tolerances.
+"""Golden regression: every shipped scenario version keeps its metrics (within physical
+tolerances) and flies exactly the configuration it was shipped with.
 
-Regenerate deliberately with ``python tests/golden/golden.py --write`` (see its docstring for
-the tolerances and why).
+See ``tests/golden/golden.py`` for the tolerances and why, and for writing a new version's files.
 """
 
 from __future__ import annotations
@@ -21,6 +21,27 @@ def test_metrics_match_golden(name):
     want = json.loads((golden.HERE / f"{name}.json").read_text(encoding="utf-8"))
     moved = golden.compare(want, golden.current(name))
     assert not moved, f"{name}: metrics moved beyond tolerance:\n{golden.table(moved)}"
+
+
+@pytest.mark.parametrize("name", golden.SCENARIOS)
+def test_shipped_version_flies_its_pinned_configuration(name):
+    path = golden.HERE / f"{name}.resolved.json"
+    assert path.is_file(), f"{name}: no {path.name}: run python tests/golden/golden.py --write"
+    want = json.loads(path.read_text(encoding="utf-8"))
+    got = golden.resolved(name)
+    diff = golden.compare(want, got)
+    assert got == want, (
+        f"{name} now resolves to a different configuration (a code default it relies on "
+        f"changed): keep the old behaviour under {name} and ship the new one as a new version "
+        f"file.\n{golden.table(diff) if diff else ''}")
+
+
+def test_every_shipped_version_pins_its_fuzzy_parameters():
+    from coland.harness.scenario import read_source
+
+    for name in golden.SCENARIOS:
+        text = read_source(name)[0]
+        assert "params_sha256" in text, f"{name}: pins the parameter vector by hash"
 
 
 def test_compare_reports_what_moved():

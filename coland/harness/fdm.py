@@ -24,17 +24,14 @@ another step afterwards, and an :class:`Aircraft` flies at the one step it was b
 from __future__ import annotations
 
 import math
-import os
 from collections import deque
 from pathlib import Path
 
+import jsbsim
 import numpy as np
 
-os.environ.setdefault("JSBSIM_DEBUG", "0")  # JSBSim reads it once, at import: no banner
-import jsbsim  # noqa: E402
-
-from coland.controllers import signals as sig  # noqa: E402
-from coland.controllers.jit import kernel  # noqa: E402
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
 
 FT = 0.3048
 LBF = 4.4482216152605
@@ -111,6 +108,7 @@ def new_fdm(aircraft: str, dt_s: float) -> jsbsim.FGFDMExec:
             f"unknown aircraft {aircraft!r} (available: {', '.join(available_aircraft())})")
     if not dt_s > 0.0:
         raise ValueError(f"time step must be positive, got {dt_s!r} s")
+    jsbsim.FGJSBBase().debug_lvl = 0  # JSBSim's static debug level: no banner, no chatter
     fdm = jsbsim.FGFDMExec(str(AIRCRAFT_ROOT), None)
     fdm.set_debug_level(0)
     fdm.set_aircraft_path("aircraft")

@@ -1,7 +1,13 @@
-"""Golden landing metrics: what the shipped scenarios must keep producing.
+"""Golden files: what each shipped scenario version must keep producing, and what it flies.
 
-``python tests/golden/golden.py --write`` regenerates ``scenario1.json`` and ``scenario2.json``
-deliberately (after a change of behaviour that is meant); ``tests/test_golden.py`` compares.
+Per shipped version (``coland/scenarios/<name>.v<k>.toml``): ``<name>.v<k>.json`` holds its
+landing metrics and ``<name>.v<k>.resolved.json`` its fully resolved configuration (every field
+of every component, defaults included, the parameter vector's values). ``tests/test_golden.py``
+compares both: a changed metric is a change of behaviour; a changed resolved configuration is a
+code default that a shipped scenario relies on, changed under its name. Both call for a new
+scenario version (a new file), never an edit of the old one or of its golden files.
+``python tests/golden/golden.py --write`` writes the files of versions that have none yet
+(``--force`` overwrites, for a deliberate regeneration).
 
 Tolerances (per metric name) and why: the simulation is deterministic, so on one machine the
 numbers repeat exactly; across platforms and library versions floating-point differences of
@@ -27,7 +33,16 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
-SCENARIOS = ("scenario1", "scenario2")
+
+
+def versions() -> list[str]:
+    """Every shipped scenario version (``scenario1.v1``, …)."""
+    from coland.harness.scenario import shipped_scenarios
+
+    return [f"{n}.v{v}" for n, vs in shipped_scenarios().items() for v in vs]
+
+
+SCENARIOS = tuple(versions())
 
 ABS = {"touchdown_time_s": 1 / 60, "touchdown_spread_s": 1 / 60, "duration_s": 1 / 60,
        "touchdown_x_m": 1.0, "touchdown_sink_rate_mps": 0.02, "min_separation_m": 0.2,
@@ -44,6 +59,13 @@ def current(name: str) -> dict[str, Any]:
     from coland.api import run_scenario
 
     return run_scenario(name, write=False).metrics
+
+
+def resolved(name: str) -> dict[str, Any]:
+    """The fully resolved configuration of shipped scenario version ``name``."""
+    from coland.harness.scenario import load_scenario
+
+    return json.loads(json.dumps(load_scenario(name).to_dict()))
 
 
 def compare(golden: dict[str, Any], got: dict[str, Any], path: str = "") -> list[tuple]:
@@ -85,14 +107,20 @@ def table(moved: list[tuple]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description="check or regenerate the golden metrics")
-    ap.add_argument("--write", action="store_true", help="overwrite the golden files")
+    ap.add_argument("--write", action="store_true",
+                    help="write the golden files of versions that have none")
+    ap.add_argument("--force", action="store_true", help="with --write: overwrite them too")
     args = ap.parse_args()
     for name in SCENARIOS:
         got = current(name)
         path = HERE / f"{name}.json"
         if args.write:
-            path.write_text(json.dumps(got, indent=2) + "\n", encoding="utf-8")
-            print(f"wrote {path.name}")
+            for p, doc in ((path, got), (HERE / f"{name}.resolved.json", resolved(name))):
+                if p.exists() and not args.force:
+                    print(f"kept {p.name} (exists; --force overwrites)")
+                    continue
+                p.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+                print(f"wrote {p.name}")
         else:
             moved = compare(json.loads(path.read_text(encoding="utf-8")), got)
             print(f"{name}: " + ("unchanged" if not moved else "\n" + table(moved)))
