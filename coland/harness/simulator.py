@@ -38,7 +38,7 @@ import pandas as pd
 from coland.controllers import signals as sig
 from coland.controllers.base import Controller, clip_kernel
 from coland.controllers.trim_schedule import TrimSchedule
-from coland.harness.fdm import EXTRA, Aircraft, BatchIO
+from coland.harness.fdm import EXTRA, Aircraft, BatchIO, aircraft_file
 from coland.harness.scenario import Scenario, ScenarioError
 from coland.harness.stack import Stack, build_stack
 from coland.harness.telemetry import Recorder, TelemetryLog
@@ -107,6 +107,7 @@ class Fleet:
         if reuse is not None and reuse.fits(scenario):
             return reuse
         try:
+            aircraft_file(scenario.aircraft)  # an unknown aircraft fails here, in one line
             return cls(scenario.aircraft, len(scenario.agents), scenario.dt_s)
         except ValueError as exc:
             raise ScenarioError(f"scenario {scenario.name!r}: aircraft: {exc}") from None
