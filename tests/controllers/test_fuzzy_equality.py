@@ -3,7 +3,8 @@
 Equality (``engine.evaluate`` against ``reference.evaluate_reference``, which runs
 ``skfuzzy.control`` 0.5.0 itself) is checked to **1e-9 absolute** — a replica that copies
 skfuzzy's cut-crossing upsampling and piecewise-linear centroid agrees to ~1e-15; a plain Σxμ/Σμ
-centroid would be off by up to 5e-3 (design.md). Counts, per FIS (TVC and elevator), seed 20240:
+centroid would be off by up to 5e-3 (measured; README, design notes). Counts, per FIS (TVC and
+elevator), seed 20240:
 
 * ``test_engine_equals_reference``: 5 parameter vectors (4 drawn uniformly within
   ``spec.LOWER``/``spec.UPPER`` + ``spec.DEFAULT``) × 110 inputs = 550 inputs, 1100 in all, in one

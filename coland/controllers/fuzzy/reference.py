@@ -13,7 +13,7 @@ stay as close to plain skfuzzy usage as possible.
 It is slow (tens of ms per output). Two things keep tests tolerable without changing any
 number: the systems are cached per row content (:data:`_CACHE_SIZE` most recent), and
 :class:`_CachedOrderSystem` keeps the rule order that ``ControlSystem.rules`` would otherwise
-recompute from the rule graph on every access (design.md, "scikit-fuzzy 0.5.0"); the order is
+recompute from the rule graph on every access (measured: README, design notes); the order is
 the one skfuzzy computes, and with max accumulation the order cannot change the result anyway.
 
 skfuzzy is imported lazily, inside the functions: importing it pulls in matplotlib, which

@@ -19,7 +19,7 @@ Signals, signs and units (our choice; the paper gives the signals, not their sig
 
 The outputs are increments around the trim deflections (the paper's "angle changes").
 
-The decision vector (the paper's 10 NSGA-II variables, design.md §3): for each FIS, in this
+The decision vector (the paper's 10 NSGA-II variables; README, design notes): for each FIS, in this
 order, span of input 1, span of input 2, span of output, σ/spacing ratio of the inputs, σ/spacing
 ratio of the output. :data:`VARIABLES` names them with their bounds, in one place.
 """
