@@ -199,10 +199,9 @@ def _number(value: Any, v: spec.Variable) -> float:
         f = float(value)
     except OverflowError:  # an integer beyond the float range
         f = math.inf
-    if not math.isfinite(f):
-        raise _FieldError(f"{field}: must be a finite number (got {value!r})")
-    if not v.lower <= f <= v.upper:
-        raise _FieldError(f"{field}: must lie in [{v.lower}, {v.upper}] (got {f!r})")
+    why = spec.bound_error(v, f)
+    if why:
+        raise _FieldError(f"{field}: {why}")
     return f
 
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -114,18 +115,27 @@ TUNED_FILE = Path(__file__).resolve().parent / "params" / "tuned.json"
 ``provenance`` holds the commands, budget, seed, date and code version that produced it)."""
 
 
+def bound_error(v: Variable, value: float) -> str | None:
+    """Why ``value`` is not a value of decision variable ``v`` (not finite, outside its
+    bounds), or None: the one check of the bounds, which every reader of parameters calls."""
+    if not math.isfinite(value):
+        return f"must be a finite number (got {value!r})"
+    if not v.lower <= value <= v.upper:
+        return f"must lie in [{v.lower}, {v.upper}] (got {value!r})"
+    return None
+
+
 def check_vector(x: np.ndarray) -> np.ndarray:
     """``x`` as a float array of shape (n, 10) (or (10,) → (1, 10)); ValueError when outside
     the bounds or not finite, naming the variable."""
     a = np.atleast_2d(np.asarray(x, dtype=float))
-    if a.shape[1] != len(VARIABLES):
-        raise ValueError(f"expected {len(VARIABLES)} fuzzy parameters, got {a.shape[1]}")
+    if a.ndim != 2 or a.shape[1] != len(VARIABLES):
+        raise ValueError(f"expected {len(VARIABLES)} fuzzy parameters, got shape {a.shape}")
     for k, v in enumerate(VARIABLES):
-        col = a[:, k]
-        if not np.all(np.isfinite(col)):
-            raise ValueError(f"{v.name}: must be a finite number (got {col.tolist()})")
-        if np.any(col < v.lower) or np.any(col > v.upper):
-            raise ValueError(f"{v.name}: must lie in [{v.lower}, {v.upper}] (got {col.tolist()})")
+        for value in a[:, k]:
+            why = bound_error(v, float(value))
+            if why:
+                raise ValueError(f"{v.name}: {why}")
     return a
 
 
