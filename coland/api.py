@@ -31,8 +31,10 @@ from coland.analysis.metrics import Metrics, compute_metrics
 from coland.controllers.base import Controller
 from coland.controllers.fuzzy.config import params_from_vector
 from coland.harness.scenario import Scenario, ScenarioError, load_scenario
+from coland.harness.scenario.schema import BUILTIN_LONGITUDINAL
 from coland.harness.simulator import Fleet, Outcome, Simulator
-from coland.records.manifest import build_manifest, scenario_of_manifest
+from coland.harness.stack import load_controller
+from coland.records.manifest import build_manifest, read_manifest, scenario_of_manifest
 from coland.records.rundir import RunDir, default_run_dir, partial_path, write_json
 from coland.records.telemetry_csv import write_csv
 
@@ -59,6 +61,8 @@ class Flight:
     outcome: Outcome
     wall_time_s: float
     source: str = ""
+    #: ``module:Class`` of the controller instance that flew (passed from Python), else ""
+    controller_instance: str = ""
 
     @property
     def agents(self) -> dict[str, AgentOutcome]:
@@ -72,8 +76,17 @@ class Flight:
 
     @property
     def manifest(self) -> dict[str, Any]:
-        """The manifest that re-flies this flight (``manifest.json``)."""
-        return build_manifest(self.scenario, self.outcome, self.wall_time_s, self.source)
+        """The manifest that re-flies this flight (``manifest.json``).
+
+        A flight of a controller instance records its class as ``controller_instance`` (and
+        ``params.flown`` false): the scenario's own controller did not fly, and the manifest
+        cannot rebuild the instance, so :func:`simulate` refuses to re-fly it without one.
+        """
+        manifest = build_manifest(self.scenario, self.outcome, self.wall_time_s, self.source)
+        if self.controller_instance:
+            manifest["controller_instance"] = self.controller_instance
+            manifest["params"]["flown"] = False
+        return manifest
 
 
 @dataclass
@@ -124,6 +137,9 @@ def apply_overrides(scenario: Scenario, *, controller: str | None = None,
         ctl = dataclasses.replace(ctl, fuzzy=fz, longitudinal="fuzzy")
     if controller is not None:
         ctl = dataclasses.replace(ctl, longitudinal=controller)
+    if ctl.longitudinal in BUILTIN_LONGITUDINAL and ctl.custom:
+        # the user's controller's arguments do not apply to the built-in one flown instead
+        ctl = dataclasses.replace(ctl, custom={})
     if ctl is not scenario.controller:
         changes["controller"] = ctl
     return scenario.replace(**changes) if changes else scenario
@@ -147,15 +163,48 @@ def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | 
     """
     sc, source = resolve(scenario)
     instance = None if controller is None or isinstance(controller, str) else controller
+    if instance is None:
+        _check_refly(scenario)
     sc = apply_overrides(sc, controller=controller if isinstance(controller, str) else None,
                          duration_s=duration_s, rate_hz=rate_hz, params=params)
-    sim = Simulator(sc, fleet=fleet, longitudinal=instance)
+    longitudinal = instance
+    if instance is None and sc.controller.is_custom:  # build it here: errors name the file
+        longitudinal = load_controller(sc.controller.longitudinal, sc.controller.custom,
+                                       f"{_where(scenario, sc)}: controller")
+    sim = Simulator(sc, fleet=fleet, longitudinal=longitudinal)
     t0 = time.perf_counter()
     outcome = sim.run()
     wall = time.perf_counter() - t0
     df = sim.telemetry()
     return Flight(scenario=sc, telemetry=df, metrics=metrics_for(df, sc), outcome=outcome,
-                  wall_time_s=wall, source=source if instance is None else "python controller")
+                  wall_time_s=wall, source=source if instance is None else "python controller",
+                  controller_instance="" if instance is None else _class_name(instance))
+
+
+def _where(scenario: Scenario | str | Path, sc: Scenario) -> str:
+    """How errors name the scenario: its file, shipped version or manifest (else its name)."""
+    if isinstance(scenario, Scenario):
+        return f"scenario {sc.name!r}"
+    if str(scenario).endswith(".json"):
+        return f"{scenario}: scenario"
+    from coland.harness.scenario import resolve_shipped
+
+    return resolve_shipped(str(scenario)) or str(scenario)
+
+
+def _class_name(obj: object) -> str:
+    return f"{type(obj).__module__}:{type(obj).__qualname__}"
+
+
+def _check_refly(scenario: Scenario | str | Path) -> None:
+    """ScenarioError when ``scenario`` is the manifest of a flight of a controller instance."""
+    if isinstance(scenario, Scenario) or not str(scenario).endswith(".json"):
+        return
+    name = read_manifest(Path(scenario)).get("controller_instance")
+    if name:
+        raise ScenarioError(f"{scenario}: controller_instance: the run was flown by a Python "
+                            f"controller instance ({name}), which a manifest cannot rebuild; "
+                            "pass one: simulate(manifest, controller=obj)")
 
 
 def write_run(flight: Flight, out: str | Path | None = None, *,

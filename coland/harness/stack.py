@@ -102,7 +102,8 @@ def check_controller(obj: Any, what: str) -> None:
     """ScenarioError unless ``obj`` has the controller protocol's ``reset`` and ``step``."""
     missing = [m for m in ("reset", "step") if not callable(getattr(obj, m, None))]
     if missing:
-        raise ScenarioError(f"{what} is not a controller: it has no {' or '.join(missing)}() "
+        names = " or ".join(f"{m}()" for m in missing)
+        raise ScenarioError(f"{what} is not a controller: it has no {names} "
                             "(see coland.controllers.base.Controller)")
 
 
