@@ -17,7 +17,7 @@ import pytest
 
 pytest.importorskip("pettingzoo")
 
-from pettingzoo.test import parallel_api_test  # noqa: E402
+from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
 
 from coland.controllers import signals as sig  # noqa: E402
 from coland.harness.scenario import load_scenario  # noqa: E402
@@ -46,6 +46,22 @@ def _zero(env):
 def test_parallel_api(short):
     env = parallel_env(short)
     parallel_api_test(env, num_cycles=1000)  # random actions until every agent has ended
+
+
+def test_parallel_seed(short):
+    """PettingZoo's own determinism check: two envs, the same seed, the same sampled actions."""
+    parallel_seed_test(lambda: parallel_env(short, duration_s=5.0), num_cycles=300)
+
+
+def test_record_logs_the_actions(short):
+    env = parallel_env(short, duration_s=1.0, record=True)
+    env.reset()
+    while env.agents:
+        env.step({a: np.array([0.25, -0.5]) for a in env.agents})
+    df = env.simulator.telemetry()
+    last = df.groupby("agent").tail(1)
+    assert last["rl_action_elevator"].tolist() == [0.25] * 3
+    assert last["rl_action_tvc"].tolist() == [-0.5] * 3
 
 
 def test_api_at_trim_until_the_time_limit(short):
