@@ -53,7 +53,9 @@ without coordination (``h_cons`` is NaN then). An agent's last observation is it
 (for a touchdown: the last state before the wheels touched, as in the telemetry).
 
 **Reward** (per agent and step, a documented *starting point*, weights in
-:class:`RewardWeights`; T = the step's duration in s, errors scaled as in the observation):
+:class:`RewardWeights`; T = the time the agent flew in the step, one controller period or less
+for an agent that ended within it; errors at the observation time, scaled as in the
+observation, a NaN error counts 0):
 
     r = −T · [w_h (e_h/10 m)² + w_ḣ (e_ḣ/2 m/s)² + w_γ (e_γ/5°)² + w_u (a_e² + a_t²)]
         + terminal,
@@ -72,6 +74,14 @@ the others fly on. At the time limit the last step flies no time (its tracking t
 reports the truncation: an episode that reaches it has duration_s / T + 1 steps. ``step`` with
 no agent left returns empty dicts; an unknown agent id is a KeyError, a non-finite action a
 ValueError.
+
+**Options** of :func:`parallel_env` (keyword arguments of :class:`LandingParallelEnv`):
+``duration_s`` (time limit override, the episode length), ``max_deflection_deg`` (δmax),
+``reward`` (:class:`RewardWeights` or a mapping of some of its fields), ``record`` (keep the
+simulator's telemetry, with the actions as ``rl_action_elevator`` / ``rl_action_tvc`` columns:
+``env.simulator.telemetry()`` after the episode), ``render_mode`` (None). The scenario is a
+:class:`~coland.harness.scenario.Scenario`, a shipped name, a TOML file or a run's
+manifest.json; its longitudinal controller is ignored (the policy flies).
 
 **Reset and determinism**: ``reset(seed=None, options=None)`` → (observations, infos). The
 simulator is deterministic (no random stream yet): the same actions give the same observations
