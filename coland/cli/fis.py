@@ -11,7 +11,8 @@ from coland import __version__
 from coland.cli.common import Fail, out_folder
 
 # --- coland fis: export, import and plot the two fuzzy inference systems ---------------------
-# (formats in coland/harness/fis_io.py and coland/harness/params.py, figures in plots.py)
+# (formats in coland/records/fis_write.py, fis_read.py and coland/records/params.py, figures
+# in coland/plots/fuzzy.py)
 
 def _fis_params(path: Path | None) -> tuple[Any, str]:
     """The 10-vector of ``--params`` (or the default controller's) and where it came from."""
@@ -50,7 +51,7 @@ def fis_export_cmd(params_path: Path | None, fmt: str, out: Path) -> None:
     The .fis files carry the exact parameters as % comment lines (MATLAB skips them), so
     `coland fis import` gives back bit-identical parameters.
     """
-    from coland.records.fis_io import export_fis
+    from coland.records.fis_write import export_fis
 
     x, _ = _fis_params(params_path)
     out_folder(out, "--out ")
@@ -79,7 +80,7 @@ def fis_import_cmd(files: tuple[Path, ...], params_path: Path | None, out: Path 
     from datetime import UTC, datetime
 
     from coland.controllers.fuzzy import spec
-    from coland.records.fis_io import FisFormatError, import_fis, read_fis
+    from coland.records.fis_read import FisFormatError, import_fis, read_fis
     from coland.records.params import params_document, save_params
 
     if len(files) > len(spec.SYSTEMS):

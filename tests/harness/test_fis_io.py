@@ -12,15 +12,8 @@ import pytest
 
 from coland.cli import main as cli
 from coland.controllers.fuzzy import spec
-from coland.records.fis_io import (
-    FisFormatError,
-    export_fis,
-    from_fis_text,
-    import_fis,
-    read_fis,
-    to_fis_text,
-    to_json_document,
-)
+from coland.records.fis_read import FisFormatError, from_fis_text, import_fis, read_fis
+from coland.records.fis_write import export_fis, to_fis_text, to_json_document
 from coland.records.params import load_params, save_params
 
 COLAND = Path(sys.executable).parent / "coland"
