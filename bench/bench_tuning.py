@@ -1,12 +1,13 @@
 """Tuning throughput: one NSGA-II generation on 1 and 2 local workers, seconds per evaluation,
 and the projected wall time of the paper-scale run (60 x 1000 evaluations).
 
-generation  = ``LandingProblem([scenario1], workers=w).evaluate_rows(X)`` of the same random
-              population X (uniform in the spec bounds, ``--seed``), as NSGA-II's first
-              generation is; timed cold (first call: pool spawn + FDM build in each worker) and
-              warm (second call, what every later generation costs). Speedup = warm(1) / warm(w).
-              Goal: speedup >= 1.9 on 2 cores.
-evaluation  = ``problem.evaluate_one(spec.DEFAULT, [scenario])`` in this process with a warm FDM
+generation  = ``LandingProblem([scenario1], executor=make_executor(w)).evaluate(X)`` (pymoo's
+              call, as NSGA-II's evaluator makes it) of the same random population X (uniform in
+              the spec bounds, ``--seed``), as NSGA-II's first generation is; timed cold (first
+              call: pool spawn + FDM build in each worker) and warm (second call, what every
+              later generation costs). Speedup = warm(1) / warm(w). Goal: speedup >= 1.9 on 2
+              cores.
+evaluation  = ``evaluation.evaluate_one(spec.DEFAULT, [scenario])`` in this process with a warm FDM
               cache: the full scenario flown to touchdown by the default controller (median of
               ``--repeat``). Random vectors often end early (crash, divergence), so a random
               generation is cheaper per evaluation than a converged one; the projection uses
@@ -32,18 +33,21 @@ import numpy as np
 
 from coland.controllers.fuzzy import spec
 from coland.harness.scenario import load_scenario
-from coland.tuning.problem import LandingProblem, evaluate_one
+from coland.tuning.evaluation import evaluate_one
+from coland.tuning.executors import make_executor
+from coland.tuning.problem import LandingProblem, evaluations
 
 
 def generation(scenarios, X: np.ndarray, workers: int) -> tuple[float, float, int, float]:
     """Cold and warm wall time of evaluating X with ``workers``, feasible count and the
     concurrency (sum of the evaluations' own wall times / generation wall time) of the warm one."""
-    with LandingProblem(scenarios, workers=workers) as problem:
+    with make_executor(workers) as executor:
+        problem = LandingProblem(scenarios, executor=executor)
         t0 = time.perf_counter()
-        problem.evaluate_rows(X)
+        problem.evaluate(X)
         cold = time.perf_counter() - t0
         t0 = time.perf_counter()
-        evals = problem.evaluate_rows(X)
+        evals = evaluations(X, problem.evaluate(X, return_as_dictionary=True))
         warm = time.perf_counter() - t0
     return cold, warm, sum(e.feasible for e in evals), sum(e.wall_s for e in evals) / warm
 

@@ -14,7 +14,7 @@ vector on the optimisation's scenario; the first that passes every gate is chose
    is at most the hand-tuned vector's (+1 %);
 2. scenario2: every agent lands, touchdown spread ≤ 1 s, obstacle cleared with its margin, and
    Table 2's total violation Σ max(0, G) at most the hand-tuned vector's (+1 %);
-3. both: no oscillation near the ground (``tuning/decision.py``'s test).
+3. both: no oscillation near the ground (``tuning/oscillation.py``'s test).
 
 Prints the gate values of every candidate it flew and of the hand-tuned vector; with ``--out``
 writes the chosen vector as a parameter file whose provenance records this gate. Exits 1 when no
@@ -35,8 +35,8 @@ from coland.analysis.requirements import assess
 from coland.api import run_scenario
 from coland.controllers.fuzzy import spec
 from coland.records.params import save_params
-from coland.tuning.decision import OscillationCriteria, assess_flight, oscillating
-from coland.tuning.optimize import X_COLUMNS
+from coland.tuning.history import X_COLUMNS
+from coland.tuning.oscillation import OscillationCriteria, assess_flight, oscillating
 
 SLACK = 1.01
 

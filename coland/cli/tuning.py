@@ -179,15 +179,9 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     """
     from coland.plots.pareto import pareto_figure
     from coland.plots.style import save_figure
-    from coland.tuning.decision import (
-        NO_FEASIBLE,
-        DecisionError,
-        choose,
-        front_table,
-        load_run,
-        write_choice,
-    )
-    from coland.tuning.problem import F_FAIL
+    from coland.tuning.decision import DecisionError, choose, front_table, load_run, write_choice
+    from coland.tuning.evaluation import F_FAIL
+    from coland.tuning.history import NO_FEASIBLE
 
     if out is not None and not do_choose:
         raise Fail("--out: only with --choose")

@@ -6,7 +6,7 @@ to slight oscillations of the agents around zero altitudes as they approach the 
 :func:`choose` does exactly that, in a stated order:
 
 1. read the folder (:func:`load_run`): ``history.csv`` (required) and the non-dominated feasible
-   set recomputed from it with :func:`.optimize.pareto_front` (``pareto.csv`` is only written
+   set recomputed from it with :func:`.history.pareto_front` (``pareto.csv`` is only written
    at the end of an ``optimize`` call, so it is missing or stale in an interrupted run; when it
    is present and disagrees, the recomputed set is used and a note says so);
 2. order the front (:func:`rank_front`) by ``method``:
@@ -23,36 +23,15 @@ to slight oscillations of the agents around zero altitudes as they approach the 
    ``run_scenario(sc, write=False, params=x)`` and take the first that lands everywhere and does
    not oscillate (:func:`check_candidate`).
 
-**The oscillation test** (:class:`OscillationCriteria`, per agent and per scenario). The
-window is the agent's airborne rows (``status == "flying"``) that are below ``window_h_m``
-(30 m) *and* within the last ``window_s`` (20 s) before its final row (touchdown): the flare and
-the last seconds of the approach. Two signals are examined there:
-
-* the pitch rate q [deg/s];
-* the vertical-speed error ḣ − ḣ_ref [m/s] (the derivative of the altitude error h − h_ref:
-  an altitude that oscillates about its reference shows up here first and without the offset
-  that the flare's h error carries).
-
-A *reversal* is counted with a hysteresis band (a Schmitt trigger): the signal must leave
-±band on one side and then leave it on the other side, so ripple inside the band and a single
-excursion are not counted. The agent **oscillates** when either signal has more than
-``max_reversals`` (1) reversals: a single reversal is one corrective pitch (e.g. flare onset,
-then pitch-down), two are a full period (+, −, +), i.e. an oscillation. Bands: q 0.5 deg/s,
-ḣ − ḣ_ref 0.05 m/s (10 % of Table 2's 0.5 m/s ḣ bound). The simulation has no turbulence or
-sensor noise, so the bands only have to exclude the numerical ripple of the fuzzy surface and
-the 20 Hz telemetry. On a probe of the hand-tuned vector and 15 random vectors (the tests'
-scenario1 from 30–40 m) the default and 13 random vectors had 0–1 reversals in every window,
-two had 3 and 10 on q (flagged); two more whose q reversed 3–5 times in A2's initial transient
-(it starts at 30 m) are not flagged, because that is more than 20 s before touchdown, which
-is what the time bound of the window is for. The values are engineering choices, not the
-paper's (it gives no number), calibrated on that small probe only; change them through
-:class:`OscillationCriteria`.
+The oscillation test (q and ḣ − ḣ_ref reversals with hysteresis in the last 20 s below
+30 m, per agent and scenario) and its thresholds are in :mod:`.oscillation`.
 
 If every candidate oscillates, the one with the fewest reversals (then lowest cost) is chosen
 and the decision says so (``fallback = "all-oscillate"``). If the front is **empty** (no feasible
-evaluation), the *least-violating* evaluation — smallest Σ max(0, G) over Table 2's columns,
-then lowest cost — is chosen without a flight check, with ``fallback = "no-feasible"``; both
-the provenance of the written file and the command's output say so.
+evaluation), the *least-violating* evaluation (:func:`.history.least_violating`: smallest
+Σ max(0, G) over Table 2's columns, then lowest cost) is chosen without a flight check, with
+``fallback = "no-feasible"``; both the provenance of the written file and the command's output
+say so.
 
 :func:`write_choice` writes the chosen vector with :func:`coland.records.params.save_params`;
 the file is what ``coland run --params`` reads.
@@ -61,7 +40,6 @@ the file is what ``coland run --params`` reads.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
@@ -74,85 +52,35 @@ import pandas as pd
 from coland import __version__
 from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
 from coland.records.params import save_params
-from coland.tuning.optimize import (
+from coland.tuning.history import (
     F_COLUMNS,
     G_COLUMNS,
     HISTORY,
-    HISTORY_COLUMNS,
+    NO_FEASIBLE,
     PARETO,
     STATE,
     X_COLUMNS,
+    constraint_violation,
+    cost,
+    least_violating,
     pareto_front,
     read_history,
+)
+from coland.tuning.oscillation import (
+    DEFAULT_CRITERIA,
+    CandidateCheck,
+    OscillationCriteria,
+    check_candidate,
 )
 
 METHODS: tuple[str, ...] = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")
 """Orderings of the front (see the module doc); ``lowest-cost`` is the paper's rule."""
 
-NO_FEASIBLE = "no-feasible"
 ALL_OSCILLATE = "all-oscillate"
 
 
 class DecisionError(ValueError):
     """An unusable optimisation folder or option; the message names the file or field."""
-
-
-@dataclass(frozen=True)
-class OscillationCriteria:
-    """Thresholds of the near-ground oscillation test (module doc: values and reasons)."""
-
-    window_h_m: float = 30.0
-    window_s: float = 20.0
-    q_band_degps: float = 0.5
-    hdot_band_mps: float = 0.05
-    max_reversals: int = 1
-
-
-@dataclass(frozen=True)
-class AgentCheck:
-    """One agent's flight in one scenario, as the oscillation test saw it."""
-
-    scenario: str
-    agent: str
-    termination: str
-    n_rows: int
-    q_reversals: int
-    hdot_reversals: int
-
-
-@dataclass(frozen=True)
-class CandidateCheck:
-    """A front point flown again: every agent's check, the verdict and the re-flown cost."""
-
-    eval: int
-    agents: tuple[AgentCheck, ...]
-    landed: bool
-    oscillates: bool
-    J1: float
-    J2: float
-    error: str = ""
-
-    @property
-    def ok(self) -> bool:
-        """Landed everywhere and no oscillation."""
-        return self.landed and not self.oscillates and not self.error
-
-    @property
-    def max_reversals(self) -> int:
-        """The largest reversal count over agents and both signals."""
-        return max((max(a.q_reversals, a.hdot_reversals) for a in self.agents), default=0)
-
-    def summary(self) -> str:
-        """One line: verdict and the worst agent."""
-        if self.error:
-            return f"eval {self.eval}: flight failed ({self.error})"
-        worst = max(self.agents, key=lambda a: max(a.q_reversals, a.hdot_reversals),
-                    default=None)
-        where = (f" (worst {worst.agent} in {worst.scenario}: q {worst.q_reversals}, "
-                 f"hdot-hdot_ref {worst.hdot_reversals})") if worst is not None else ""
-        verdict = ("does not land" if not self.landed else
-                   "oscillates" if self.oscillates else "no oscillation")
-        return f"eval {self.eval}: {verdict}, max reversals {self.max_reversals}{where}"
 
 
 @dataclass
@@ -266,72 +194,7 @@ def load_run(folder: str | Path) -> OptimisationRun:
     return OptimisationRun(folder=d, history=history, front=front, state=state, notes=notes)
 
 
-# --- the oscillation test ---------------------------------------------------------------------
-
-def reversals(values: np.ndarray, band: float) -> int:
-    """Sign reversals of ``values`` with hysteresis ±``band`` (NaN ignored).
-
-    The signal must be beyond +band (or −band) and later beyond the opposite side for one
-    reversal to count; values inside the band never change the remembered side.
-    """
-    v = np.asarray(values, dtype=float)
-    side = np.where(v > band, 1, np.where(v < -band, -1, 0))
-    side = side[side != 0]
-    return int(np.count_nonzero(side[1:] != side[:-1])) if side.size else 0
-
-
-def assess_flight(telemetry: pd.DataFrame, scenario: str,
-                  criteria: OscillationCriteria = OscillationCriteria()) -> list[AgentCheck]:
-    """The oscillation test of every agent of one flight's telemetry table."""
-    out = []
-    for agent, d in telemetry.groupby("agent", sort=False):
-        term = str(d["status"].iloc[-1])
-        fl = d[d["status"] == "flying"]
-        t_end = float(d["time_s"].iloc[-1])
-        w = fl[(fl["h_m"] < criteria.window_h_m) & (fl["time_s"] >= t_end - criteria.window_s)]
-        q = w["q_degps"].to_numpy(float)
-        e = (w["hdot_mps"] - w["hdot_ref_mps"]).to_numpy(float)
-        out.append(AgentCheck(scenario=scenario, agent=str(agent), termination=term,
-                              n_rows=len(w), q_reversals=reversals(q, criteria.q_band_degps),
-                              hdot_reversals=reversals(e, criteria.hdot_band_mps)))
-    return out
-
-
-def oscillating(agents: Sequence[AgentCheck], criteria: OscillationCriteria) -> bool:
-    """Whether any agent's q or ḣ − ḣ_ref reverses more than ``criteria.max_reversals``."""
-    return any(max(a.q_reversals, a.hdot_reversals) > criteria.max_reversals for a in agents)
-
-
-def check_candidate(x: np.ndarray, scenarios: Sequence[Scenario], eval_index: int = -1,
-                    criteria: OscillationCriteria = OscillationCriteria()) -> CandidateCheck:
-    """Fly ``x`` on ``scenarios`` (nothing written) and apply the oscillation test."""
-    from coland.analysis.metrics import LANDED
-    from coland.api import run_scenario
-
-    agents: list[AgentCheck] = []
-    J = [0.0, 0.0]
-    try:
-        for sc in scenarios:
-            res = run_scenario(sc, write=False, params=np.asarray(x, float), figures=False)
-            agents += assess_flight(res.telemetry, sc.name, criteria)
-            for k, name in enumerate(("J1", "J2")):
-                v = res.metrics["fleet"][f"{name}_total"]
-                J[k] += math.nan if v is None else float(v)
-    except Exception as exc:  # noqa: BLE001 - a failing flight is a rejected candidate
-        return CandidateCheck(eval=eval_index, agents=tuple(agents), landed=False,
-                              oscillates=False, J1=math.nan, J2=math.nan,
-                              error=f"{type(exc).__name__}: {' '.join(str(exc).split())}")
-    landed = all(a.termination == LANDED for a in agents)
-    return CandidateCheck(eval=eval_index, agents=tuple(agents), landed=landed,
-                          oscillates=oscillating(agents, criteria), J1=J[0], J2=J[1])
-
-
 # --- ordering the front -----------------------------------------------------------------------
-
-def cost(df: pd.DataFrame) -> np.ndarray:
-    """J1 + J2 of each row [deg²·s]."""
-    return df[list(F_COLUMNS)].to_numpy(float).sum(axis=1)
-
 
 def rank_front(front: pd.DataFrame, method: str = "lowest-cost",
                weights: Sequence[float] = (0.5, 0.5)) -> tuple[np.ndarray, list[str]]:
@@ -388,23 +251,9 @@ def rank_front(front: pd.DataFrame, method: str = "lowest-cost",
 CheckFn = Callable[[np.ndarray, Sequence[Scenario], int, OscillationCriteria], CandidateCheck]
 
 
-def least_violating(history: pd.DataFrame) -> pd.Series:
-    """The evaluation of smallest Σ max(0, G), then lowest cost, then first."""
-    G = history[list(G_COLUMNS)].to_numpy(float)
-    cv = np.where(np.isnan(G), np.inf, np.maximum(G, 0.0)).sum(axis=1)
-    order = np.lexsort((history["eval"].to_numpy(float), cost(history), cv))
-    return history.iloc[int(order[0])]
-
-
-def constraint_violation(row: pd.Series) -> float:
-    """Σ max(0, G) of one history row."""
-    g = row[list(G_COLUMNS)].to_numpy(float)
-    return float(np.sum(np.maximum(g, 0.0)))
-
-
 def choose(run: OptimisationRun, method: str = "lowest-cost",
            weights: Sequence[float] = (0.5, 0.5),
-           criteria: OscillationCriteria = OscillationCriteria(),
+           criteria: OscillationCriteria = DEFAULT_CRITERIA,
            scenarios: Sequence[Scenario] | None = None, check: CheckFn | None = None,
            max_candidates: int | None = None) -> Decision:
     """The operating point of ``run`` (module doc: order, oscillation test, fallbacks).
@@ -543,8 +392,6 @@ def front_table(front: pd.DataFrame, chosen_eval: int | None = None) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["ALL_OSCILLATE", "HISTORY_COLUMNS", "METHODS", "NO_FEASIBLE", "AgentCheck",
-           "CandidateCheck", "Decision", "DecisionError", "OptimisationRun",
-           "OscillationCriteria", "assess_flight", "check_candidate", "choose", "cost",
-           "front_table", "least_violating", "load_run", "oscillating", "provenance", "rank_front",
-           "reversals", "write_choice"]
+__all__ = ["ALL_OSCILLATE", "METHODS", "CheckFn", "Decision", "DecisionError",
+           "OptimisationRun", "choose", "front_table", "load_run", "provenance", "rank_front",
+           "write_choice"]

@@ -14,15 +14,14 @@ duplicates eliminated, uniform random initial population within the spec bounds.
 
 The run folder holds:
 
-* ``optimize.json`` — settings, seed, scenarios (resolved), versions, progress; atomic;
-* ``history.csv`` — one row per evaluation, appended after each generation: ``generation``
-  (1-based), ``eval`` (0-based running count), the 10 ``x_*`` columns, ``F_J1``, ``F_J2``,
-  ``G_*`` (Table 2, :mod:`.constraints`), ``raw_*`` (the rows' raw values in their units),
-  ``feasible``, ``reason``, ``wall_s``. Floats are written in shortest round-trip form;
+* ``optimize.json`` — settings, seed, scenarios (resolved), versions, progress, the backend of
+  the last call; atomic;
+* ``history.csv`` — one row per evaluation, appended after each generation (schema:
+  :mod:`.history`);
 * ``checkpoint.pkl`` — the pickled pymoo algorithm after the last complete generation (its
-  problem without the worker pool or Dask client/cluster), replaced atomically;
-* ``pareto.csv`` — at the end of a call: the non-dominated *feasible* evaluations of the whole
-  history, history's columns, sorted by J1 (header only when nothing was feasible);
+  problem without an executor), replaced atomically (:mod:`.checkpoint`);
+* ``pareto.csv`` — at the end of a call: :func:`.history.pareto_front` of the whole history
+  (header only when nothing was feasible);
 * ``pareto/<eval id>/<scenario>/`` — at the end of a call (``telemetry`` ``"pareto"``, the
   default, or ``"all"``): the run folder ``coland run`` writes, of every Pareto member on every
   scenario (``pareto/least-violating-<eval id>/`` when nothing is feasible);
@@ -34,25 +33,27 @@ The run folder holds:
 Loop (pymoo 0.6.2, design.md): the algorithm is set up with the termination and seed (what
 ``minimize()`` does; never via ``NSGA2(termination=...)``, which pymoo overwrites) and stepped
 with ``algorithm.next()`` one generation at a time, so the checkpoint is taken between
-generations, when its generation counter is consistent. The random generator lives in the
+generations, when its generation counter is consistent. The generation's evaluations are read
+from the offspring pymoo just evaluated (``algorithm.off``: the problem puts F, G, the reason
+and the wall time in pymoo's ``out``, :mod:`.problem`). The random generator lives in the
 algorithm (``algorithm.random_state``) and is pickled with it; on resume the loaded algorithm
-gets a new ``termination`` and its problem a new pool. History rows are appended before the
-checkpoint is replaced; a resume first drops rows of generations after the checkpoint (a run
-killed in between re-flies them identically). Hence 5 + 5 resumed generations equal 10
-straight, evaluation for evaluation.
+gets a new ``termination`` and its problem this call's executor. History rows are appended
+before the checkpoint is replaced; a resume first drops rows of generations after the
+checkpoint (a run killed in between re-flies them identically). Hence 5 + 5 resumed
+generations equal 10 straight, evaluation for evaluation.
 
-Backends (:class:`.problem.LandingProblem`): in-process (``workers=1``), a spawn process pool
-(``workers=N``), or Dask (``dask="local"``: a LocalCluster of ``workers`` processes on
-127.0.0.1, closed at the end of the call or on an interrupt; ``dask="tcp://host:port"``: an
-existing scheduler's workers, ``workers`` unused). Results are identical on every backend; a
-worker that dies is retried once, then its evaluation is infeasible "worker died (twice)".
+Backends (:mod:`.executors`, :func:`.executors.make_executor`): in-process (``workers=1``), a
+spawn process pool (``workers=N``), or Dask (``dask="local"``: a LocalCluster of ``workers``
+processes on 127.0.0.1, closed after the generations or on an interrupt;
+``dask="tcp://host:port"``: an existing scheduler's workers, ``workers`` unused); or an
+``executor`` passed in (its owner closes it). Results are identical on every backend; a worker
+that dies is retried once, then its evaluation is infeasible "worker died (twice)".
 """
 
 from __future__ import annotations
 
 import math
 import os
-import pickle
 import platform
 import sys
 import time
@@ -70,32 +71,39 @@ from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.termination.max_gen import MaximumGenerationTermination
-from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 from coland import __version__
-from coland.analysis import requirements as cons
-from coland.controllers.fuzzy import spec
 from coland.harness.scenario import Scenario
-from coland.records.files import write_bytes_atomic, write_text_atomic
 from coland.records.rundir import write_json
-from coland.tuning.problem import OBJECTIVES, Evaluation, LandingProblem
+from coland.tuning import checkpoint
+from coland.tuning.checkpoint import CHECKPOINT
+from coland.tuning.evaluation import OBJECTIVES
+from coland.tuning.executors import Executor, make_executor
+from coland.tuning.history import (
+    F_COLUMNS,
+    HISTORY,
+    PARETO,
+    STATE,
+    append_history,
+    history_frame,
+    pareto_front,
+    read_history,
+    truncate_history,
+    write_table,
+)
+from coland.tuning.problem import LandingProblem, population_evaluations
+from coland.tuning.runs import (
+    DEFAULT_TELEMETRY,
+    EVALS_DIR,
+    Writer,
+    WriteReport,
+    check_telemetry,
+    eval_jobs,
+    write_pareto_runs,
+)
 
-CHECKPOINT = "checkpoint.pkl"
-HISTORY = "history.csv"
-PARETO = "pareto.csv"
-STATE = "optimize.json"
-FORMAT = "coland-optimize"
-VERSION = 1
-
-X_COLUMNS = tuple(f"x_{n}" for n in spec.NAMES)
-F_COLUMNS = tuple(f"F_{n}" for n in OBJECTIVES)
-G_COLUMNS = tuple(f"G_{n}" for n in cons.NAMES)
-RAW_COLUMNS = tuple(f"raw_{n}" for n in cons.NAMES)
-HISTORY_COLUMNS = ("generation", "eval", *X_COLUMNS, *F_COLUMNS, *G_COLUMNS, *RAW_COLUMNS,
-                   "feasible", "reason", "wall_s")
-REPRODUCIBLE_COLUMNS = tuple(c for c in HISTORY_COLUMNS if c != "wall_s")
-"""The history columns that are identical whatever the backend, the number of workers, an
-interruption or the telemetry setting (all but the wall time)."""
+FORMAT = checkpoint.FORMAT
+VERSION = checkpoint.VERSION
 
 
 class OptimizeError(ValueError):
@@ -155,7 +163,8 @@ def make_algorithm(settings: Settings) -> NSGA2:
 
 def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path, *,
              workers: int | None = None, dask: str | None = None,
-             progress: bool = True, telemetry: str = "pareto") -> OptimizeResult:
+             executor: Executor | None = None, progress: bool = True,
+             telemetry: str = "pareto") -> OptimizeResult:
     """Run NSGA-II for ``settings.n_gen`` generations into the new folder ``out``.
 
     Args:
@@ -166,6 +175,8 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
             number of LocalCluster workers; ignored with a scheduler address.
         dask: None (local processes), ``"local"`` (a LocalCluster on 127.0.0.1) or the
             address of an existing Dask scheduler (``tcp://host:8786``). Results are the same.
+        executor: Evaluate on this executor instead (:mod:`.executors`; not with ``workers`` or
+            ``dask``); it is started here and left open for its owner to close.
         progress: Show a progress bar on stderr.
         telemetry: Run folders to write (:data:`.runs.TELEMETRY_MODES`): ``"pareto"`` (the
             Pareto members' at the end), ``"all"`` (every evaluation's too, as it is made) or
@@ -175,27 +186,27 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
         OptimizeError: Invalid settings, workers, telemetry or folder; a Dask scheduler that
             cannot be reached (checked before the folder is made).
     """
-    from coland.tuning.runs import check_telemetry
-
     settings.check()
     try:
         check_telemetry(telemetry)
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
-    n_workers = _workers(workers)
+    if executor is None:
+        _workers(workers)
     folder = Path(out)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise OptimizeError(f"{folder}: exists and is not an empty folder (use resume to "
                             "continue a run)")
     try:
-        problem = LandingProblem(scenarios, workers=n_workers, dask=dask)
+        problem = LandingProblem(scenarios)
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
-    _start(problem)
+    ex, owned = _executor(workers, dask, executor)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except BaseException:
-        problem.close()
+        if owned:
+            ex.close()
         raise
     algorithm = make_algorithm(settings)
     algorithm.setup(problem, termination=MaximumGenerationTermination(settings.n_gen),
@@ -207,11 +218,12 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
              "target_generations": settings.n_gen, "generations_done": 0, "n_eval": 0,
              "finished": False, "telemetry": telemetry}
     write_json(state, folder / STATE)
-    return _drive(algorithm, problem, folder, state, settings.n_gen, progress)
+    return _drive(algorithm, ex, owned, folder, state, settings.n_gen, progress)
 
 
 def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None = None,
-           dask: str | None = None, progress: bool = True) -> OptimizeResult:
+           dask: str | None = None, executor: Executor | None = None,
+           progress: bool = True) -> OptimizeResult:
     """Continue the run in ``out`` from its checkpoint.
 
     Args:
@@ -220,7 +232,8 @@ def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None
             total (what is left of an interrupted run; nothing for a finished one).
         workers: Evaluation processes; all local cores when None (see :func:`optimize`).
         dask: Dask backend, as for :func:`optimize` (the run's original backend is not
-            remembered: each call chooses its own; results do not depend on it).
+            reused: each call chooses its own; results do not depend on it).
+        executor: Evaluate on this executor instead, as for :func:`optimize`.
         progress: Show a progress bar on stderr.
 
     The run's ``telemetry`` setting is kept (``"pareto"`` for a folder whose ``optimize.json``
@@ -231,53 +244,55 @@ def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None
             unreachable Dask scheduler.
     """
     folder = Path(out)
-    n_workers = _workers(workers)
+    if executor is None:
+        _workers(workers)
     if more_gens is not None and (isinstance(more_gens, bool) or not isinstance(more_gens, int)
                                   or more_gens < 1):
         raise OptimizeError(f"gens: expected an integer >= 1, got {more_gens!r}")
-    state, algorithm, done = _load(folder)
+    try:
+        state, algorithm, done = checkpoint.load(folder)
+    except checkpoint.CheckpointError as exc:
+        raise OptimizeError(str(exc)) from None
     _state_telemetry(state, folder)
     target = state["target_generations"] if more_gens is None else done + more_gens
     target = max(target, done)
     state["target_generations"] = target
-    problem: LandingProblem = algorithm.problem
-    try:
-        problem.set_backend(n_workers, dask)
-    except ValueError as exc:
-        raise OptimizeError(str(exc)) from None
-    _start(problem)
-    _truncate_history(folder / HISTORY, done)
+    ex, owned = _executor(workers, dask, executor)
+    truncate_history(folder / HISTORY, done)
     algorithm.termination = MaximumGenerationTermination(target)
-    return _drive(algorithm, problem, folder, state, target, progress)
+    return _drive(algorithm, ex, owned, folder, state, target, progress)
 
 
-def _start(problem: LandingProblem) -> None:
-    """Start the problem's backend now, so that a bad Dask address fails before any work."""
+def _executor(workers: int | None, dask: str | None,
+              executor: Executor | None) -> tuple[Executor, bool]:
+    """The call's executor, started (so that a bad Dask address fails before any work), and
+    whether this call owns (closes) it."""
+    if executor is not None:
+        if workers is not None or dask is not None:
+            raise OptimizeError("executor: cannot be given with workers or dask")
+        ex, owned = executor, False
+    else:
+        try:
+            ex, owned = make_executor(_workers(workers), dask), True
+        except ValueError as exc:
+            raise OptimizeError(str(exc)) from None
     try:
-        problem.start()
+        ex.start()
     except Exception as exc:  # noqa: BLE001 - whatever distributed raises: one line
-        problem.close()
+        if owned:
+            ex.close()
         msg = " ".join(str(exc).split()) or type(exc).__name__
-        raise OptimizeError(f"dask {problem.dask}: cannot start or connect: {msg}") from None
+        raise OptimizeError(f"{ex.name}: cannot start or connect: {msg}") from None
+    return ex, owned
 
 
 def _state_telemetry(state: dict[str, Any], folder: Path) -> str:
     """The run's telemetry setting (default ``"pareto"``: state files from before it)."""
-    from coland.tuning.runs import DEFAULT_TELEMETRY, check_telemetry
-
     state.setdefault("telemetry", DEFAULT_TELEMETRY)
     try:
         return check_telemetry(state["telemetry"])
     except ValueError as exc:
         raise OptimizeError(f"{folder / STATE}: {exc}") from None
-
-
-def _writer_workers(problem: LandingProblem) -> int:
-    """Local processes writing run folders: the pool's size, or every core for a remote Dask
-    scheduler (the folders are written on this machine)."""
-    if problem.dask in (None, "local"):
-        return problem.workers
-    return os.cpu_count() or 1
 
 
 def _workers(workers: int | None) -> int:
@@ -295,28 +310,31 @@ def _versions() -> dict[str, str]:
             "python": platform.python_version()}
 
 
-def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[str, Any],
-           target: int, progress: bool) -> OptimizeResult:
-    """Step ``algorithm`` to ``target`` generations, recording each one; then the Pareto set
-    and (telemetry ``pareto``/``all``) its run folders."""
-    from coland.tuning.runs import EVALS_DIR, Writer, WriteReport
-
+def _drive(algorithm: NSGA2, executor: Executor, owned: bool, folder: Path,
+           state: dict[str, Any], target: int, progress: bool) -> OptimizeResult:
+    """Step ``algorithm`` to ``target`` generations on ``executor`` (closed after them when
+    ``owned``), recording each one; then the Pareto set and (telemetry ``pareto``/``all``) its
+    run folders."""
     mode = _state_telemetry(state, folder)
     eval_runs = (WriteReport(root=folder / EVALS_DIR, noun="evaluation(s) this call")
                  if mode == "all" else None)
-    with Writer(problem.scenarios, _writer_workers(problem)) as writer:
-        done = _generations(algorithm, problem, folder, state, target, progress, writer,
-                            eval_runs)
+    problem: LandingProblem = algorithm.problem
+    with Writer(problem.scenarios, executor.local_workers) as writer:
+        problem.executor = executor
+        try:
+            done = _generations(algorithm, executor, folder, state, target, progress, writer,
+                                eval_runs)
+        finally:
+            if owned:
+                executor.close()
         history = read_history(folder / HISTORY)
         front = pareto_front(history)
-        _write_csv_atomic(front, folder / PARETO)
+        write_table(front, folder / PARETO)
         state["finished"] = done >= target
         state["pareto_size"] = len(front)
         write_json(state, folder / STATE)
         pareto_runs = None
         if mode != "none":
-            from coland.tuning.runs import write_pareto_runs
-
             pareto_runs = write_pareto_runs(folder, history, problem.scenarios,
                                             progress=progress, writer=writer)
     return OptimizeResult(out=folder, generations=done, n_eval=state["n_eval"], pareto=front,
@@ -324,45 +342,53 @@ def _drive(algorithm: NSGA2, problem: LandingProblem, folder: Path, state: dict[
                           eval_runs=eval_runs)
 
 
-def _generations(algorithm: NSGA2, problem: LandingProblem, folder: Path,
-                 state: dict[str, Any], target: int, progress: bool, writer: Any,
-                 eval_runs: Any) -> int:
+def _generations(algorithm: NSGA2, executor: Executor, folder: Path, state: dict[str, Any],
+                 target: int, progress: bool, writer: Writer,
+                 eval_runs: WriteReport | None) -> int:
     """The generation loop: step, (telemetry ``all``) write the evaluations' run folders,
     append the history, checkpoint. Returns the generations done."""
     from tqdm import tqdm
 
-    from coland.tuning.runs import eval_jobs
-
     done = state["generations_done"]
-    state["backend"] = {"dask": problem.dask, "workers": problem.workers}
+    state["backend"] = executor.backend
     stats = _Stats.from_history(folder / HISTORY)
     bar = tqdm(total=target, initial=done, unit="gen", disable=not progress, file=sys.stderr,
                dynamic_ncols=True, desc="optimize")
     t0 = time.perf_counter()
     n_new = 0
     try:
-        with problem:
-            while done < target:
-                algorithm.next()
-                done = algorithm.n_iter - 1  # pymoo counts the generation to come
-                evals = problem.take_evaluations()
-                if eval_runs is not None:  # before the history: a resume re-flies the rest
-                    jobs = eval_jobs(folder, state["n_eval"], [e.x for e in evals])
-                    eval_runs.members.extend(j.eval for j in jobs)
-                    writer.write(jobs, eval_runs)
-                rows = history_frame(done, state["n_eval"], evals)
-                _append_csv(rows, folder / HISTORY)
-                state["n_eval"] += len(evals)
-                state["generations_done"] = done
-                _write_checkpoint(algorithm, folder / CHECKPOINT)
-                write_json(state, folder / STATE)
-                stats.add(rows)
-                n_new += len(evals)
-                bar.set_postfix_str(stats.postfix(n_new / max(time.perf_counter() - t0, 1e-9)))
-                bar.update(1)
+        while done < target:
+            before = algorithm.evaluator.n_eval
+            algorithm.next()
+            done = algorithm.n_iter - 1  # pymoo counts the generation to come
+            evals = _evaluated(algorithm, algorithm.evaluator.n_eval - before)
+            if eval_runs is not None:  # before the history: a resume re-flies the rest
+                jobs = eval_jobs(folder, state["n_eval"], [e.x for e in evals])
+                eval_runs.members.extend(j.eval for j in jobs)
+                writer.write(jobs, eval_runs)
+            rows = history_frame(done, state["n_eval"], evals)
+            append_history(rows, folder / HISTORY)
+            state["n_eval"] += len(evals)
+            state["generations_done"] = done
+            checkpoint.write_checkpoint(algorithm, folder / CHECKPOINT)
+            write_json(state, folder / STATE)
+            stats.add(rows)
+            n_new += len(evals)
+            bar.set_postfix_str(stats.postfix(n_new / max(time.perf_counter() - t0, 1e-9)))
+            bar.update(1)
     finally:
         bar.close()
     return done
+
+
+def _evaluated(algorithm: NSGA2, n: int) -> list[Any]:
+    """The ``n`` evaluations of the step just made: its offspring, in evaluation order."""
+    off = algorithm.off
+    evals = population_evaluations(off) if n and off is not None and len(off) else []
+    if len(evals) != n:  # pymoo skipped (or added) an individual: the history would be wrong
+        raise RuntimeError(f"generation {algorithm.n_iter - 1}: pymoo evaluated {n} "
+                           f"individual(s), {len(evals)} offspring")
+    return evals
 
 
 class _Stats:
@@ -395,103 +421,5 @@ class _Stats:
         return f"{rate:.2f} eval/s, feasible {share:.0%}, best {best}"
 
 
-def history_frame(generation: int, first_eval: int, evals: Sequence[Evaluation]
-                  ) -> pd.DataFrame:
-    """History rows (:data:`HISTORY_COLUMNS`) of one generation's evaluations."""
-    recs = []
-    for k, e in enumerate(evals):
-        rec: dict[str, Any] = {"generation": generation, "eval": first_eval + k}
-        rec.update(zip(X_COLUMNS, map(float, e.x), strict=True))
-        rec.update(zip(F_COLUMNS, map(float, e.F), strict=True))
-        rec.update(zip(G_COLUMNS, map(float, e.G), strict=True))
-        rec.update(zip(RAW_COLUMNS, (float(e.raw[n]) for n in cons.NAMES), strict=True))
-        rec.update(feasible=bool(e.feasible), reason=e.reason, wall_s=float(e.wall_s))
-        recs.append(rec)
-    return pd.DataFrame(recs, columns=list(HISTORY_COLUMNS))
-
-
-def read_history(path: Path) -> pd.DataFrame:
-    """Read a history (or pareto) CSV; floats are restored bit for bit."""
-    df = pd.read_csv(path, keep_default_na=False, na_values=["NaN"])
-    df["reason"] = df["reason"].astype(str)
-    df["feasible"] = df["feasible"].astype(bool)
-    return df
-
-
-def pareto_front(history: pd.DataFrame) -> pd.DataFrame:
-    """The non-dominated feasible rows of ``history`` (first evaluation of equal x), by J1."""
-    feas = history[history["feasible"].astype(bool)]
-    feas = feas.drop_duplicates(subset=list(X_COLUMNS), keep="first")
-    if feas.empty:
-        return feas.reset_index(drop=True)
-    F = feas[list(F_COLUMNS)].to_numpy(float)
-    idx = NonDominatedSorting().do(F, only_non_dominated_front=True)
-    front = feas.iloc[np.sort(idx)]
-    return front.sort_values([*F_COLUMNS, "eval"], kind="stable").reset_index(drop=True)
-
-
-def _append_csv(rows: pd.DataFrame, path: Path) -> None:
-    new = not path.exists()
-    with open(path, "a", encoding="utf-8", newline="") as fh:
-        rows.to_csv(fh, header=new, index=False, lineterminator="\n", na_rep="NaN")
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-def _write_csv_atomic(df: pd.DataFrame, path: Path) -> None:
-    text = df.to_csv(index=False, lineterminator="\n", na_rep="NaN")
-    write_text_atomic(path, text)
-
-
-def _write_checkpoint(algorithm: NSGA2, path: Path) -> None:
-    blob = pickle.dumps({"format": FORMAT, "version": VERSION,
-                         "generations_done": algorithm.n_iter - 1, "algorithm": algorithm},
-                        protocol=pickle.HIGHEST_PROTOCOL)
-    write_bytes_atomic(path, blob)
-
-
-def _load(folder: Path) -> tuple[dict[str, Any], NSGA2, int]:
-    import json
-
-    if not folder.is_dir():
-        raise OptimizeError(f"{folder}: no such optimisation folder")
-    ck, st = folder / CHECKPOINT, folder / STATE
-    for p in (ck, st):
-        if not p.is_file():
-            raise OptimizeError(f"{folder}: no {p.name} (not a coland optimisation folder, or "
-                                "it stopped before its first generation)")
-    try:
-        state = json.loads(st.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise OptimizeError(f"{st}: cannot be read as JSON: {exc}") from None
-    try:
-        with open(ck, "rb") as fh:
-            blob = pickle.load(fh)  # noqa: S301 - our own checkpoint
-    except Exception as exc:  # noqa: BLE001 - any unreadable pickle
-        raise OptimizeError(f"{ck}: cannot be loaded: {type(exc).__name__}: {exc}") from None
-    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-        raise OptimizeError(f"{ck}: not a coland optimisation checkpoint")
-    if blob.get("version") != VERSION:
-        raise OptimizeError(f"{ck}: version: expected {VERSION}, got {blob.get('version')!r}")
-    done = int(blob["generations_done"])
-    state["generations_done"] = done
-    # evaluations up to the checkpoint: the history rows that will be kept
-    hist = folder / HISTORY
-    state["n_eval"] = int((read_history(hist)["generation"] <= done).sum()) \
-        if hist.exists() else 0
-    return state, blob["algorithm"], done
-
-
-def _truncate_history(path: Path, done: int) -> None:
-    """Drop rows of generations after the checkpoint (written before a kill)."""
-    if not path.exists():
-        return
-    df = read_history(path)
-    keep = df[df["generation"] <= done]
-    if len(keep) != len(df):
-        _write_csv_atomic(keep, path)
-
-
-__all__ = ["CHECKPOINT", "HISTORY", "HISTORY_COLUMNS", "PARETO", "STATE", "OptimizeError",
-           "OptimizeResult", "Settings", "make_algorithm", "optimize", "pareto_front",
-           "read_history", "resume"]
+__all__ = ["CHECKPOINT", "HISTORY", "PARETO", "STATE", "OptimizeError", "OptimizeResult",
+           "Settings", "make_algorithm", "optimize", "resume"]

@@ -13,11 +13,11 @@ Layout in the optimisation folder ``DIR`` (``<id>`` is history's ``eval``, 6 dig
 ``000017``; ``<scenario>`` the scenario's name, ``-2``, ``-3``… appended to a repeated one):
 
 * ``DIR/pareto/<id>/<scenario>/`` — every member of the Pareto front
-  (:func:`.optimize.pareto_front`: the non-dominated feasible evaluations, ``pareto.csv``).
+  (:func:`.history.pareto_front`: the non-dominated feasible evaluations, ``pareto.csv``).
   Written at the end of ``coland optimize`` (and of a resume) unless ``--telemetry none``, and
   by ``coland pareto DIR``. Folders of evaluations no longer on the front (a resume moved it)
   are removed. With no feasible evaluation the least-violating one (as ``coland pareto
-  --choose`` falls back to: :func:`.decision.least_violating`) is written instead, as
+  --choose`` falls back to: :func:`.history.least_violating`) is written instead, as
   ``DIR/pareto/least-violating-<id>/<scenario>/``;
 * ``DIR/evals/<id>/<scenario>/`` — with ``--telemetry all``, every evaluation, written after
   each generation and before it is recorded in ``history.csv`` and the checkpoint (a resume that
@@ -32,19 +32,19 @@ is removed and written again. On Ctrl-C the writer processes are stopped and the
 ``.partial`` folders removed; the members already renamed stay. A flight that raises (an
 evaluation whose reason is ``error: ...``) leaves no folder and is reported.
 
-With ``workers > 1`` the folders are written by a spawn process pool (each process keeps its
-FDMs between flights, like the optimisation's workers); ``workers == 1`` writes in this process.
+With ``workers > 1`` the folders are written by a spawn process pool
+(:class:`.executors.SpawnPool`; each process keeps its FDMs between flights, like the
+optimisation's workers); ``workers == 1`` writes in this process.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import re
 import shutil
 import signal
 import sys
 from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,8 +56,8 @@ from coland.api import run_scenario
 from coland.harness.scenario import Scenario
 from coland.harness.simulator import Fleet
 from coland.records.rundir import PARTIAL_SUFFIX, RunDir, partial_path
-from coland.tuning.decision import NO_FEASIBLE, least_violating
-from coland.tuning.optimize import X_COLUMNS, pareto_front
+from coland.tuning.executors import SpawnPool, check_workers
+from coland.tuning.history import NO_FEASIBLE, X_COLUMNS, least_violating, pareto_front
 
 TELEMETRY_MODES: tuple[str, ...] = ("pareto", "all", "none")
 """``coland optimize --telemetry``: Pareto members at the end (default), every evaluation as
@@ -190,11 +190,9 @@ class Writer:
     """
 
     def __init__(self, scenarios: Sequence[Scenario], workers: int = 1) -> None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
         self.scenarios = tuple(scenarios)
-        self.workers = workers
-        self._ex: ProcessPoolExecutor | None = None
+        self.workers = check_workers(workers)
+        self._pool: SpawnPool | None = None
 
     def write(self, jobs: Sequence[Job], report: WriteReport, *, progress: bool = False,
               desc: str = "run folders") -> WriteReport:
@@ -229,11 +227,9 @@ class Writer:
         report.errors[job.eval] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
 
     def _write_pool(self, jobs: Sequence[Job], report: WriteReport, bar: Any) -> None:
-        if self._ex is None:
-            self._ex = ProcessPoolExecutor(min(self.workers, len(jobs)),
-                                           mp_context=multiprocessing.get_context("spawn"),
-                                           initializer=_init_writer)
-        futs: dict[Future[bool], Job] = {self._ex.submit(write_job, j, self.scenarios): j
+        if self._pool is None:
+            self._pool = SpawnPool(min(self.workers, len(jobs)), initializer=_init_writer)
+        futs: dict[Future[bool], Job] = {self._pool.submit(write_job, j, self.scenarios): j
                                          for j in jobs}
         try:
             pending = set(futs)
@@ -242,7 +238,8 @@ class Writer:
                 for fut in done:
                     job = futs[fut]
                     try:
-                        (report.written if fut.result() else report.skipped).append(job.eval)
+                        wrote = self._pool.result(fut)
+                        (report.written if wrote else report.skipped).append(job.eval)
                     except Exception as exc:  # noqa: BLE001 - incl. a dead writer process
                         self._record(report, job, exc)
                     bar.update(1)
@@ -259,12 +256,9 @@ class Writer:
 
     def close(self, kill: bool = False) -> None:
         """Stop the pool (``kill``: terminate its processes first)."""
-        if self._ex is not None:
-            ex, self._ex = self._ex, None
-            if kill:
-                for proc in list((getattr(ex, "_processes", None) or {}).values()):
-                    proc.terminate()
-            ex.shutdown(wait=True, cancel_futures=True)
+        if self._pool is not None:
+            pool, self._pool = self._pool, None
+            pool.close(kill=kill)
 
     def __enter__(self) -> Writer:
         """The writer itself."""
@@ -284,7 +278,7 @@ def eval_jobs(folder: Path, first_eval: int, xs: Sequence[np.ndarray]) -> list[J
 
 def pareto_members(history: pd.DataFrame) -> tuple[pd.DataFrame, str | None]:
     """The rows whose folders go to ``DIR/pareto``: the front, or (no feasible evaluation) the
-    least-violating row with fallback :data:`.decision.NO_FEASIBLE`."""
+    least-violating row with fallback :data:`.history.NO_FEASIBLE`."""
     front = pareto_front(history)
     if len(front) or history.empty:
         return front, None
@@ -299,7 +293,7 @@ def write_pareto_runs(folder: str | Path, history: pd.DataFrame,
 
     Args:
         folder: The optimisation folder.
-        history: Its history (:func:`.optimize.read_history`).
+        history: Its history (:func:`.history.read_history`).
         scenarios: The optimisation's scenarios, in order.
         workers: Writer processes (1: this process); unused when ``writer`` is given.
         progress: Show a progress bar on stderr.

@@ -11,7 +11,7 @@ import pandas as pd
 
 from coland.controllers.fuzzy import spec
 from coland.records.params import load_params
-from coland.tuning.optimize import X_COLUMNS
+from coland.tuning.history import X_COLUMNS
 
 SCRIPT = Path(__file__).resolve().parents[2] / "docs" / "accept_tuned.py"
 

@@ -1,22 +1,31 @@
 """Backends: Dask (a LocalCluster on 127.0.0.1) equals one process exactly; dead workers.
 
-The kill hook (``COLAND_TEST_KILL_ON``, :data:`coland.tuning.problem.KILL_HOOK_ENV`)
-makes a chosen evaluation's worker call ``os._exit(1)`` on its first attempt(s).
+Worker death is injected by the ``dying_executor`` fixture (conftest, ``worker_faults.py``):
+the chosen evaluation's task exits its worker process (``os._exit(1)``) on its first
+attempt(s); nothing in the library reads a test hook.
 """
 
+import json
+import multiprocessing
+import os
 import pickle
+import signal
+import time
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from coland.controllers.fuzzy import spec
-from coland.tuning import optimize as opt
-from coland.tuning.optimize import OptimizeError, Settings, optimize, read_history, resume
-from coland.tuning.problem import F_FAIL, KILL_HOOK_ENV, WORKER_DIED, LandingProblem
+from coland.tuning import history as hist
+from coland.tuning.checkpoint import CHECKPOINT
+from coland.tuning.evaluation import F_FAIL, WORKER_DIED, FlyScenarios
+from coland.tuning.executors import InProcessExecutor, PoolExecutor
+from coland.tuning.optimize import OptimizeError, Settings, optimize, resume
+from coland.tuning.problem import LandingProblem, evaluations
 
 SETTINGS = Settings(pop_size=4, n_gen=2, seed=5)
-NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)
+NO_WALL = list(hist.REPRODUCIBLE_COLUMNS)
 
 
 @pytest.fixture(scope="module")
@@ -29,13 +38,17 @@ def one_process(tmp_path_factory):
 
 def test_dask_local_history_equals_one_process(one_process, low, tmp_path):
     res = optimize([low], SETTINGS, tmp_path / "dask", workers=2, dask="local", progress=False)
-    a = read_history(one_process.history)[NO_WALL]
-    b = read_history(res.history)[NO_WALL]
+    a = hist.read_history(one_process.history)[NO_WALL]
+    b = hist.read_history(res.history)[NO_WALL]
     pd.testing.assert_frame_equal(a, b, check_exact=True)
-    # the checkpoint holds no client or cluster; a resume in one process carries on
-    with open(res.out / opt.CHECKPOINT, "rb") as fh:
-        problem = pickle.load(fh)["algorithm"].problem
-    assert problem._backend is None and problem.dask == "local"
+    # the checkpoint holds no executor (client, cluster or pool); optimize.json names the
+    # backend; a resume in one process carries on
+    blob = (res.out / CHECKPOINT).read_bytes()
+    assert b"distributed" not in blob and b"coland.tuning.executors" not in blob
+    problem = pickle.loads(blob)["algorithm"].problem
+    assert isinstance(problem.executor, InProcessExecutor)
+    state = json.loads((res.out / hist.STATE).read_text())
+    assert state["backend"] == {"dask": "local", "workers": 2}
     again = resume(res.out, more_gens=1, workers=1, progress=False)
     assert again.generations == 3 and again.n_eval == 12
 
@@ -47,17 +60,18 @@ def _population():
     return X
 
 
-@pytest.mark.parametrize("backend", [{"workers": 2}, {"workers": 2, "dask": "local"}],
-                         ids=["pool", "dask"])
-def test_a_dead_worker_is_retried_once_then_infeasible(backend, low, monkeypatch):
+def _evaluate(problem, X):
+    return evaluations(X, problem.evaluate(X, return_as_dictionary=True))
+
+
+@pytest.mark.parametrize("kind", ["pool", "dask"])
+def test_a_dead_worker_is_retried_once_then_infeasible(kind, low, dying_executor):
     X = _population()
-    with LandingProblem([low], workers=1) as p:
-        ref = p.evaluate_rows(X)
+    ref = _evaluate(LandingProblem([low]), X)
     # evaluation 1 dies once (retried: same result); evaluation 2 dies twice (infeasible)
-    monkeypatch.setenv(KILL_HOOK_ENV, "1,2:2")
-    with LandingProblem([low], **backend) as p:
-        got = p.evaluate_rows(X)
-        assert p.n_eval == 4
+    ex = dying_executor(kind, {1: 1, 2: 2})
+    got = _evaluate(LandingProblem([low], executor=ex), X)
+    assert ex.attempts == 4, "1: died, flown on its retry; 2: died, died on its retry"
     for i in (0, 1, 3):
         np.testing.assert_array_equal(got[i].F, ref[i].F, f"row {i}: F")
         np.testing.assert_array_equal(got[i].G, ref[i].G, f"row {i}: G")
@@ -67,20 +81,60 @@ def test_a_dead_worker_is_retried_once_then_infeasible(backend, low, monkeypatch
     assert np.all(got[2].F == F_FAIL)
 
 
-def test_optimisation_survives_a_dying_worker(low, tmp_path, monkeypatch):
-    monkeypatch.setenv(KILL_HOOK_ENV, "0,3:2")
-    res = optimize([low], Settings(pop_size=4, n_gen=1, seed=5), tmp_path / "o", workers=2,
+def test_optimisation_survives_a_dying_worker(one_process, low, tmp_path, dying_executor):
+    ex = dying_executor("pool", {0: 1, 3: 2})
+    res = optimize([low], Settings(pop_size=4, n_gen=1, seed=5), tmp_path / "o", executor=ex,
                    progress=False)
-    h = read_history(res.history)
+    h = hist.read_history(res.history)
     assert len(h) == 4
     assert h.loc[3, "reason"] == WORKER_DIED and not h.loc[3, "feasible"]
     assert WORKER_DIED not in h.loc[0, "reason"], "died once, retried, flown"
+    # the other rows are generation 1 of the same seed in one process, exactly
+    ref = hist.read_history(one_process.history)
+    pd.testing.assert_frame_equal(h.loc[:2, NO_WALL], ref.loc[:2, NO_WALL], check_exact=True)
 
 
-def test_the_hook_is_ignored_in_process(low, monkeypatch):
-    monkeypatch.setenv(KILL_HOOK_ENV, "0:2")
-    with LandingProblem([low], workers=1) as p:
-        assert p.evaluate_rows(spec.DEFAULT[None, :])[0].reason != WORKER_DIED
+def _gone(pid, timeout_s=30.0):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        if pid not in {p.pid for p in multiprocessing.active_children()}:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_a_pool_worker_killed_between_batches_is_replaced(low):
+    X = _population()
+    ref = _evaluate(LandingProblem([low]), X)
+    with PoolExecutor(2) as ex:
+        problem = LandingProblem([low], executor=ex)
+        _evaluate(problem, X[:2])
+        pids = ex.worker_pids()
+        assert len(pids) == 2, pids
+        os.kill(pids[0], signal.SIGKILL)
+        assert _gone(pids[0])
+        got = _evaluate(problem, X)
+        assert pids[0] not in ex.worker_pids()
+    for g, r in zip(got, ref, strict=True):
+        np.testing.assert_array_equal(g.F, r.F)
+        np.testing.assert_array_equal(g.G, r.G)
+        assert g.reason == r.reason
+
+
+def test_an_interrupt_terminates_the_running_evaluations(low):
+    from worker_faults import SlowOrInterrupt
+
+    X = _population()
+    task = SlowOrInterrupt(FlyScenarios((low,)), slow=X[0].tobytes(), interrupt=X[1].tobytes())
+    with PoolExecutor(2) as ex:
+        ex.map(FlyScenarios((low,)), X[2:])  # both processes started
+        pids = ex.worker_pids()
+        assert len(pids) == 2, pids
+        t0 = time.monotonic()
+        with pytest.raises(KeyboardInterrupt):
+            ex.map(task, X)
+        assert time.monotonic() - t0 < 60.0, "the 120 s evaluation was not waited for"
+        assert all(_gone(pid, 5.0) for pid in pids), "the running evaluation was terminated"
 
 
 def test_unreachable_scheduler_is_an_error_before_the_folder(low, tmp_path, quick_connect):

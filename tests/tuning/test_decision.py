@@ -10,18 +10,13 @@ import pandas as pd
 import pytest
 
 from coland.cli import tuning as cli_tuning
+from coland.controllers.fuzzy import spec
 from coland.records.params import load_params
 from coland.tuning import decision as dec
-from coland.tuning import optimize as opt
-from coland.tuning.decision import (
-    CandidateCheck,
-    DecisionError,
-    OscillationCriteria,
-    choose,
-    load_run,
-    rank_front,
-    reversals,
-)
+from coland.tuning import history as hist
+from coland.tuning import oscillation as osc
+from coland.tuning.decision import DecisionError, choose, load_run, rank_front
+from coland.tuning.oscillation import CandidateCheck, OscillationCriteria, reversals
 
 COLAND = Path(sys.executable).parent / "coland"
 
@@ -33,16 +28,16 @@ POINTS = [(1.0, 9.0, True), (2.0, 3.0, True), (4.0, 1.5, True), (8.0, 1.0, True)
 def _history(points=POINTS) -> pd.DataFrame:
     rows = []
     for k, (j1, j2, feas) in enumerate(points):
-        x = opt.spec.DEFAULT.copy()
-        x[0] = opt.spec.LOWER[0] + (opt.spec.UPPER[0] - opt.spec.LOWER[0]) * (k + 1) / 10
+        x = spec.DEFAULT.copy()
+        x[0] = spec.LOWER[0] + (spec.UPPER[0] - spec.LOWER[0]) * (k + 1) / 10
         rec = {"generation": 1 + k // 4, "eval": k}
-        rec.update(zip(opt.X_COLUMNS, x, strict=True))
+        rec.update(zip(hist.X_COLUMNS, x, strict=True))
         rec.update(F_J1=j1, F_J2=j2)
-        rec.update({c: (-0.5 if feas else 0.2 * (k + 1)) for c in opt.G_COLUMNS})
-        rec.update({c: 0.0 for c in opt.RAW_COLUMNS})
+        rec.update({c: (-0.5 if feas else 0.2 * (k + 1)) for c in hist.G_COLUMNS})
+        rec.update({c: 0.0 for c in hist.RAW_COLUMNS})
         rec.update(feasible=feas, reason="" if feas else "violated: h_dev", wall_s=0.1)
         rows.append(rec)
-    return pd.DataFrame(rows, columns=list(opt.HISTORY_COLUMNS))
+    return pd.DataFrame(rows, columns=list(hist.HISTORY_COLUMNS))
 
 
 def _folder(tmp_path: Path, points=POINTS, pareto: bool = True) -> Path:
@@ -51,12 +46,12 @@ def _folder(tmp_path: Path, points=POINTS, pareto: bool = True) -> Path:
     d = tmp_path / "opt"
     d.mkdir()
     h = _history(points)
-    h.to_csv(d / opt.HISTORY, index=False, lineterminator="\n")
+    h.to_csv(d / hist.HISTORY, index=False, lineterminator="\n")
     if pareto:
-        opt.pareto_front(h).to_csv(d / opt.PARETO, index=False, lineterminator="\n")
+        hist.pareto_front(h).to_csv(d / hist.PARETO, index=False, lineterminator="\n")
     state = {"seed": 7, "generations_done": int(h["generation"].max()),
              "scenarios": [low_scenario().to_dict()]}
-    (d / opt.STATE).write_text(json.dumps(state))
+    (d / hist.STATE).write_text(json.dumps(state))
     return d
 
 
@@ -64,7 +59,7 @@ def _fake_check(oscillating: set[int], flown: list[int]):
     """A flight check that says 'oscillates' for the evals in ``oscillating``."""
     def check(x, scenarios, eval_index, criteria):
         flown.append(eval_index)
-        agent = dec.AgentCheck("s", "A1", "landed", 10, 3 if eval_index in oscillating else 0, 0)
+        agent = osc.AgentCheck("s", "A1", "landed", 10, 3 if eval_index in oscillating else 0, 0)
         j = dict(enumerate(POINTS))[eval_index]
         return CandidateCheck(eval=eval_index, agents=(agent,), landed=True,
                               oscillates=eval_index in oscillating, J1=j[0], J2=j[1])
@@ -86,10 +81,10 @@ def test_assess_flight_window_and_verdict():
     df = pd.DataFrame({"agent": "A1", "time_s": t, "h_m": h, "q_degps": 2 * q,
                        "hdot_mps": -1.5, "hdot_ref_mps": -1.5, "status": "flying"})
     df.loc[df.index[-1], "status"] = "landed"
-    [a] = dec.assess_flight(df, "s")
+    [a] = osc.assess_flight(df, "s")
     assert a.q_reversals >= 2 and a.hdot_reversals == 0 and a.termination == "landed"
     early = df.assign(q_degps=np.where(t < 10.0, 2 * np.sin(2 * np.pi * 0.5 * t), 0.0))
-    [b] = dec.assess_flight(early, "s")
+    [b] = osc.assess_flight(early, "s")
     assert b.q_reversals == 0, "oscillation above 30 m / before the window is not counted"
 
 
@@ -126,7 +121,7 @@ def test_pseudo_weights_first_is_pymoos_pick(tmp_path):
     from pymoo.mcdm.pseudo_weights import PseudoWeights
 
     run = load_run(_folder(tmp_path))
-    F = run.front[list(opt.F_COLUMNS)].to_numpy(float)
+    F = run.front[list(hist.F_COLUMNS)].to_numpy(float)
     for w in ((0.5, 0.5), (0.9, 0.1), (0.1, 0.9)):
         order, _ = rank_front(run.front, "pseudo-weights", w)
         assert order[0] == PseudoWeights(np.array(w)).do(F)
@@ -138,7 +133,7 @@ def test_empty_front_falls_back_to_the_least_violating(tmp_path, capsys):
     run = load_run(d)
     assert run.front.empty
     dn = choose(run, check=lambda *a: pytest.fail("no flight in the fallback"))
-    assert dn.fallback == dec.NO_FEASIBLE and dn.eval == 0, "G = 0.2 is the smallest violation"
+    assert dn.fallback == hist.NO_FEASIBLE and dn.eval == 0, "G = 0.2 is the smallest violation"
     code, out, err = _entry(["pareto", str(d), "--choose"], capsys)
     assert code == 0, err
     assert "fallback no-feasible" in out and "least-violating" in out
@@ -162,7 +157,7 @@ def _entry(argv, capsys):
 
 def test_cli_choose_flies_writes_params_and_figure(tmp_path, capsys, monkeypatch):
     """Real flights of the low scenario; eval 0 is made to oscillate by patching the test."""
-    real = dec.check_candidate
+    real = osc.check_candidate
 
     def check(x, scenarios, eval_index, criteria):
         ck = real(x, scenarios, eval_index, criteria)
@@ -180,7 +175,7 @@ def test_cli_choose_flies_writes_params_and_figure(tmp_path, capsys, monkeypatch
     x, prov = load_params(out_file)
     run = load_run(d)
     row = run.front.set_index("eval").loc[prov["eval"]]
-    np.testing.assert_array_equal(x, row[list(opt.X_COLUMNS)].to_numpy(float))
+    np.testing.assert_array_equal(x, row[list(hist.X_COLUMNS)].to_numpy(float))
     assert prov["eval"] != 1 and prov["method"] == "lowest-cost" and prov["seed"] == 7
     assert prov["optimisation_folder"] == d.name, "the folder's name, not a path of this machine"
     assert prov["generations"] == 2 and prov["budget"]["generations"] == 2
@@ -220,7 +215,7 @@ def test_cli_bad_input_one_line_exit_2(tmp_path, capsys, make, args, mentions):
 def test_cli_empty_history_exit_2(tmp_path, capsys):
     d = tmp_path / "o"
     d.mkdir()
-    (d / opt.HISTORY).write_text(",".join(opt.HISTORY_COLUMNS) + "\n")
+    (d / hist.HISTORY).write_text(",".join(hist.HISTORY_COLUMNS) + "\n")
     code, _, err = _entry(["pareto", str(d)], capsys)
     assert code == 2 and "no evaluations" in err and err.count("\n") == 1
 
@@ -234,7 +229,7 @@ def test_pareto_figure_marks_the_chosen_point():
 
     h = _history()
     h.loc[6, ["F_J1", "F_J2"]] = 1.0e12  # a failed flight: not placed
-    fig = pareto_figure(h, opt.pareto_front(h), chosen=h.iloc[2], fail_value=1.0e12)
+    fig = pareto_figure(h, hist.pareto_front(h), chosen=h.iloc[2], fail_value=1.0e12)
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert "chosen (eval 2)" in labels and "Pareto front (4)" in labels
     assert any("1 failed" in s for s in labels)

@@ -7,18 +7,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from coland.controllers.fuzzy import spec
+from coland.tuning import history as hist
 from coland.tuning import optimize as opt
-from coland.tuning.optimize import (
-    OptimizeError,
-    Settings,
-    optimize,
-    pareto_front,
-    read_history,
-    resume,
-)
+from coland.tuning.history import pareto_front, read_history
+from coland.tuning.optimize import OptimizeError, Settings, optimize, resume
 
 SETTINGS = Settings(pop_size=4, n_gen=4, seed=11)
-NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)
+NO_WALL = list(hist.REPRODUCIBLE_COLUMNS)
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +30,7 @@ def test_files_and_history_rows(straight):
     for name in (opt.HISTORY, opt.CHECKPOINT, opt.STATE, opt.PARETO):
         assert (out / name).is_file(), f"{name} written"
     h = read_history(out / opt.HISTORY)
-    assert list(h.columns) == list(opt.HISTORY_COLUMNS)
+    assert list(h.columns) == list(hist.HISTORY_COLUMNS)
     assert len(h) == straight.n_eval == 16, "4 evaluations per generation x 4 generations"
     assert h["generation"].tolist() == [g for g in (1, 2, 3, 4) for _ in range(4)]
     assert h["eval"].tolist() == list(range(16))
@@ -49,8 +45,8 @@ def test_history_floats_are_exact(straight):
         algo = pickle.load(fh)["algorithm"]
     h = read_history(straight.out / opt.HISTORY)
     last = h[h["generation"] == 4]
-    X = last[list(opt.X_COLUMNS)].to_numpy()
-    F = last[list(opt.F_COLUMNS)].to_numpy()
+    X = last[list(hist.X_COLUMNS)].to_numpy()
+    F = last[list(hist.F_COLUMNS)].to_numpy()
     off = algo.off  # the offspring of generation 4, in evaluation order
     np.testing.assert_array_equal(off.get("X"), X)
     np.testing.assert_array_equal(off.get("F"), F)
@@ -91,9 +87,9 @@ def test_resume_of_a_finished_run_without_gens_does_nothing(straight, tmp_path):
 
 
 def test_pareto_front_keeps_non_dominated_feasible_rows():
-    rows = pd.DataFrame({c: 0.0 for c in opt.HISTORY_COLUMNS}, index=range(5))
+    rows = pd.DataFrame({c: 0.0 for c in hist.HISTORY_COLUMNS}, index=range(5))
     rows["eval"] = range(5)
-    rows["x_" + opt.spec.NAMES[0]] = [1.0, 2.0, 3.0, 4.0, 5.0]
+    rows["x_" + spec.NAMES[0]] = [1.0, 2.0, 3.0, 4.0, 5.0]
     rows["F_J1"] = [1.0, 2.0, 3.0, 0.5, 2.0]
     rows["F_J2"] = [3.0, 2.0, 3.0, 0.1, 1.0]
     rows["feasible"] = [True, True, True, False, True]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from coland.tuning import optimize as opt
+from coland.tuning import history as hist
 
 COLAND = Path(sys.executable).parent / "coland"
 
@@ -26,13 +26,13 @@ def test_tiny_run_then_resume(short_file, tmp_path, capsys):
     assert code == 0, err
     assert f"optimize folder: {out}" in stdout
     assert "no feasible evaluation" in stdout, "20 s flights never land"
-    h = opt.read_history(out / opt.HISTORY)
+    h = hist.read_history(out / hist.HISTORY)
     assert len(h) == 4 and h["reason"].str.contains("time_limit").all()
     code, stdout, err = _entry(["optimize", "--resume", str(out), "--gens", "1",
                                 "--workers", "1"], capsys)
     assert code == 0, err
     assert "generations 2, evaluations 8" in stdout
-    state = json.loads((out / opt.STATE).read_text())
+    state = json.loads((out / hist.STATE).read_text())
     assert state["settings"]["pop_size"] == 4 and state["settings"]["seed"] == 3
     assert state["settings"]["eta_c"] == 15.0 and state["settings"]["prob_mutation_var"] == 0.1
 
@@ -90,7 +90,7 @@ def test_bad_dask_exits_2_with_one_line(args, mentions, quick_connect, tmp_path,
 
 
 def test_dask_local_run_equals_one_process(short_file, tmp_path, capsys):
-    hist = {}
+    histories = {}
     for name, extra in (("w1", ["--workers", "1"]), ("dask", ["--dask", "local", "--workers",
                                                                "2"])):
         out = tmp_path / name
@@ -98,7 +98,7 @@ def test_dask_local_run_equals_one_process(short_file, tmp_path, capsys):
                                "--gens", "1", "--seed", "3", "--out", str(out),
                                "--no-progress", *extra], capsys)
         assert code == 0, err
-        hist[name] = opt.read_history(out / opt.HISTORY).drop(columns="wall_s")
+        histories[name] = hist.read_history(out / hist.HISTORY).drop(columns="wall_s")
     import pandas as pd
 
-    pd.testing.assert_frame_equal(hist["w1"], hist["dask"], check_exact=True)
+    pd.testing.assert_frame_equal(histories["w1"], histories["dask"], check_exact=True)

@@ -17,13 +17,13 @@ import pytest
 from coland.api import run_scenario
 from coland.cli import main as cli  # noqa: F401 - before cli_tuning (it registers the commands)
 from coland.harness.scenario import Scenario
-from coland.tuning import optimize as opt
+from coland.tuning import history as hist
 from coland.tuning import runs
-from coland.tuning.decision import least_violating
-from coland.tuning.optimize import Settings, optimize, read_history, resume
+from coland.tuning.history import least_violating, read_history
+from coland.tuning.optimize import OptimizeError, Settings, optimize, resume
 
 SETTINGS = Settings(pop_size=4, n_gen=1, seed=1)
-NO_WALL = list(opt.REPRODUCIBLE_COLUMNS)
+NO_WALL = list(hist.REPRODUCIBLE_COLUMNS)
 RUN_FILES = ("telemetry.csv", "manifest.json", "metrics.json", "figures/states.png",
              "figures/actuators.png", "figures/trajectory.png")
 
@@ -43,7 +43,7 @@ def _entry(argv, capsys):
 
 
 def _x(row: pd.Series) -> np.ndarray:
-    return row[list(opt.X_COLUMNS)].to_numpy(dtype=float)
+    return row[list(hist.X_COLUMNS)].to_numpy(dtype=float)
 
 
 def _partials(folder):
@@ -105,7 +105,7 @@ def test_telemetry_all_writes_every_evaluation_and_the_same_history(level_opt, t
         assert mine == (evals / name / "level" / "telemetry.csv").read_bytes()
         assert mine == (level_opt.out / runs.PARETO_DIR / name / "level" /
                         "telemetry.csv").read_bytes()
-    assert json.loads((out / opt.STATE).read_text())["telemetry"] == "all"
+    assert json.loads((out / hist.STATE).read_text())["telemetry"] == "all"
     # a resume keeps the setting: the new generation's folders are written too
     again = resume(out, more_gens=1, workers=1, progress=False)
     assert again.n_eval == 8 and len(list(evals.iterdir())) == 8
@@ -119,11 +119,11 @@ def test_resume_keeps_none_and_an_old_state_file_resumes_as_pareto(tmp_path, no_
     assert res.pareto_runs is None and not (out / runs.PARETO_DIR).exists()
     resume(out, more_gens=1, workers=1, progress=False)
     assert not (out / runs.PARETO_DIR).exists(), "--telemetry none kept by the resume"
-    state = json.loads((out / opt.STATE).read_text())
+    state = json.loads((out / hist.STATE).read_text())
     del state["telemetry"]  # as written before the setting existed
-    (out / opt.STATE).write_text(json.dumps(state))
+    (out / hist.STATE).write_text(json.dumps(state))
     again = resume(out, more_gens=1, workers=1, progress=False)
-    assert json.loads((out / opt.STATE).read_text())["telemetry"] == "pareto"
+    assert json.loads((out / hist.STATE).read_text())["telemetry"] == "pareto"
     names = sorted(p.name for p in (out / runs.PARETO_DIR).iterdir())
     assert names == sorted(runs.eval_dirname(e) for e in again.pareto["eval"])
 
@@ -222,7 +222,7 @@ def test_invalid_telemetry_is_a_click_error(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
     code, _, err = _entry(["optimize", "--resume", str(tmp_path), "--telemetry", "all"], capsys)
     assert code == 2 and "--telemetry: cannot be given with --resume" in err, err
-    with pytest.raises(opt.OptimizeError, match="telemetry: expected one of pareto, all"):
+    with pytest.raises(OptimizeError, match="telemetry: expected one of pareto, all"):
         optimize([level_scenario()], SETTINGS, tmp_path / "p", telemetry="most")
 
 
