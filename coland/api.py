@@ -19,6 +19,7 @@ a run; at the same code version its telemetry is byte-identical.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,9 +126,18 @@ def apply_overrides(scenario: Scenario, *, controller: str | None = None,
     changes: dict[str, Any] = {}
     if duration_s is not None:
         changes["duration_s"] = duration_s
-    if rate_hz is not None:
-        changes["rate_hz"] = rate_hz
     ctl = scenario.controller
+    if rate_hz is not None:  # a new FDM rate keeps the controllers' and the log's rates in Hz
+        control_hz = scenario.rate_hz / ctl.rate_divisor
+        log_hz = scenario.rate_hz / scenario.log_divisor
+        for what, hz in (("controllers", control_hz), ("telemetry", log_hz)):
+            if not isinstance(rate_hz, int) or rate_hz <= 0 or rate_hz % hz:
+                raise ScenarioError(f"rate_hz: {rate_hz} Hz is not a multiple of the {what}' "
+                                    f"rate {hz:g} Hz in scenario {scenario.name!r} (choose a "
+                                    f"multiple of {math.lcm(int(control_hz), int(log_hz))} Hz)")
+        changes["rate_hz"] = rate_hz
+        changes["log_divisor"] = round(rate_hz / log_hz)
+        ctl = dataclasses.replace(ctl, rate_divisor=round(rate_hz / control_hz))
     if params is not None:
         try:
             values = params_from_vector(params)

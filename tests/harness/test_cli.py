@@ -73,8 +73,11 @@ BAD_INPUT = [
     pytest.param(lambda t: ["scenario1", "--duration", "-5"],
                  ["scenario1", "duration_s", "must be > 0"], id="duration-negative"),
     pytest.param(lambda t: ["scenario1", "--rate", "7"],
-                 ["scenario1", "log_divisor", "does not divide rate_hz 7"],
+                 ["scenario1", "rate_hz", "not a multiple of the controllers' rate 40 Hz"],
                  id="rate-not-dividing"),
+    pytest.param(lambda t: ["scenario1", "--rate", "60"],
+                 ["scenario1", "rate_hz", "choose a multiple of 40 Hz"],
+                 id="rate-below-the-controllers"),
     pytest.param(lambda t: ["scenario1", "--controller", "nosuch"],
                  ["scenario1", "controller.longitudinal", "nosuch"], id="controller-unknown"),
 ]
