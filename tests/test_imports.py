@@ -57,7 +57,9 @@ env = dict(os.environ)
 import coland, coland.controllers, coland.harness.scenario, coland.harness.simulator
 import coland.api, coland.cli.main, coland.tuning.optimize, coland.plots.flight
 # numba reads our sources and its caches (__pycache__); coland's own data files are the point
-ours = [f for f in opened if "coland" in f and "__pycache__" not in f and not f.endswith(".py")]
+pkg = os.path.dirname(coland.__file__)
+ours = [f for f in opened
+        if f.startswith(pkg) and "__pycache__" not in f and not f.endswith(".py")]
 changed = sorted(k for k in set(env) | set(os.environ) if env.get(k) != os.environ.get(k))
 print(json.dumps({"files": ours, "env": changed}))
 """
