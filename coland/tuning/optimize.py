@@ -4,13 +4,7 @@
 ...                out="runs/opt")                                   # doctest: +SKIP
 >>> res = resume("runs/opt", more_gens=100)                          # doctest: +SKIP
 
-Settings (Table 3; every one is a ``coland optimize`` option): population 60, 1000
-generations, SBX crossover η_c = 15 applied to a mating with probability 0.9 (the paper gives
-no crossover probability; 0.9 is the usual NSGA-II value and pymoo's default) and each variable
-exchanged with probability 0.5 (pymoo's SBX default), polynomial mutation η_m = 15 with
-probability 0.10 *per variable* (every offspring is eligible: ``PM(prob=1.0, prob_var=0.1)``),
-duplicates eliminated, uniform random initial population within the spec bounds. Table 3's
-"M_p 0.06" has no stated meaning and is not used.
+Settings: :mod:`.algorithm` (Table 3).
 
 The run folder holds:
 
@@ -30,17 +24,17 @@ The run folder holds:
   after the evaluations (:mod:`.runs`), so the history does not depend on the setting.
   ``optimize.json``'s ``telemetry`` keeps the setting for a resume (absent: ``"pareto"``).
 
-Loop (pymoo 0.6.2, design.md): the algorithm is set up with the termination and seed (what
-``minimize()`` does; never via ``NSGA2(termination=...)``, which pymoo overwrites) and stepped
-with ``algorithm.next()`` one generation at a time, so the checkpoint is taken between
+Loop (pymoo 0.6.2; README, design notes): the algorithm is set up with the termination and seed
+(what ``minimize()`` does; never via ``NSGA2(termination=...)``, which pymoo overwrites) and
+stepped with ``algorithm.next()`` one generation at a time, so the checkpoint is taken between
 generations, when its generation counter is consistent. The generation's evaluations are read
 from the offspring pymoo just evaluated (``algorithm.off``: the problem puts F, G, the reason
 and the wall time in pymoo's ``out``, :mod:`.problem`). The random generator lives in the
 algorithm (``algorithm.random_state``) and is pickled with it; on resume the loaded algorithm
 gets a new ``termination`` and its problem this call's executor. History rows are appended
-before the checkpoint is replaced; a resume first drops rows of generations after the
-checkpoint (a run killed in between re-flies them identically). Hence 5 + 5 resumed
-generations equal 10 straight, evaluation for evaluation.
+before the checkpoint is replaced; a resume first drops rows of generations after the checkpoint
+(a run killed in between re-flies them identically). Hence 5 + 5 resumed generations equal 10
+straight, evaluation for evaluation.
 
 Backends (:mod:`.executors`, :func:`.executors.make_executor`): in-process (``workers=1``), a
 spawn process pool (``workers=N``), or Dask (``dask="local"``: a LocalCluster of ``workers``
@@ -67,15 +61,13 @@ import numpy as np
 import pandas as pd
 import pymoo
 from pymoo.algorithms.moo.nsga2 import NSGA2
-from pymoo.operators.crossover.sbx import SBX
-from pymoo.operators.mutation.pm import PM
-from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.termination.max_gen import MaximumGenerationTermination
 
 from coland import __version__
 from coland.harness.scenario import Scenario
 from coland.records.rundir import write_json
 from coland.tuning import checkpoint
+from coland.tuning.algorithm import OptimizeError, Settings, make_algorithm
 from coland.tuning.checkpoint import CHECKPOINT
 from coland.tuning.evaluation import OBJECTIVES
 from coland.tuning.executors import Executor, make_executor
@@ -106,37 +98,6 @@ FORMAT = checkpoint.FORMAT
 VERSION = checkpoint.VERSION
 
 
-class OptimizeError(ValueError):
-    """Invalid settings or an unusable run folder; the message names the field or file."""
-
-
-@dataclass(frozen=True)
-class Settings:
-    """NSGA-II settings (Table 3) and the seed. :meth:`check` validates them."""
-
-    pop_size: int = 60
-    n_gen: int = 1000
-    eta_c: float = 15.0
-    eta_m: float = 15.0
-    prob_mutation_var: float = 0.10
-    prob_crossover: float = 0.9
-    seed: int = 0
-
-    def check(self) -> Settings:
-        """Return self, or raise OptimizeError naming the first invalid field."""
-        for name, lo in (("pop_size", 2), ("n_gen", 1), ("seed", 0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise OptimizeError(f"{name}: expected an integer >= {lo}, got {v!r}")
-        for name, lo, hi in (("eta_c", 1.0, 100.0), ("eta_m", 1.0, 100.0),
-                             ("prob_mutation_var", 0.0, 1.0), ("prob_crossover", 0.0, 1.0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not (
-                    math.isfinite(v) and lo <= v <= hi):
-                raise OptimizeError(f"{name}: expected a number in [{lo}, {hi}], got {v!r}")
-        return self
-
-
 @dataclass(frozen=True)
 class OptimizeResult:
     """What an optimisation call leaves: its folder, progress, the Pareto set and the run
@@ -150,15 +111,6 @@ class OptimizeResult:
     history: Path
     pareto_runs: Any = None
     eval_runs: Any = None
-
-
-def make_algorithm(settings: Settings) -> NSGA2:
-    """NSGA-II with ``settings`` (no termination here: it is set on :meth:`setup`)."""
-    s = settings.check()
-    return NSGA2(pop_size=s.pop_size, sampling=FloatRandomSampling(),
-                 crossover=SBX(prob=s.prob_crossover, prob_var=0.5, eta=s.eta_c),
-                 mutation=PM(prob=1.0, prob_var=s.prob_mutation_var, eta=s.eta_m),
-                 eliminate_duplicates=True)
 
 
 def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path, *,

@@ -116,3 +116,35 @@ def test_out_must_be_new_and_resume_needs_a_checkpoint(low, tmp_path):
         optimize([low], SETTINGS, tmp_path / "full", workers=1, progress=False)
     with pytest.raises(OptimizeError, match="no checkpoint.pkl"):
         resume(tmp_path / "full", workers=1, progress=False)
+
+
+def test_a_checkpoint_from_before_the_layout_resumes(straight, tmp_path, monkeypatch):
+    """Its problem pickled as ``coland.harness.tuning.problem.LandingProblem``, with the
+    backend attributes the problem owned then (workers, dask, n_eval, _backend, _pending)."""
+    import shutil
+    import sys
+
+    from coland.tuning import problem as problem_module
+    from coland.tuning.checkpoint import CHECKPOINT
+
+    out = tmp_path / "old"
+    shutil.copytree(straight.out, out)
+    blob = pickle.loads((out / CHECKPOINT).read_bytes())
+    problem = blob["algorithm"].problem
+    old = {k: v for k, v in problem.__dict__.items() if k != "executor"}
+    old.update(workers=2, dask=None, n_eval=16, _backend=None, _pending=[])
+    cls = type(problem)
+    monkeypatch.setitem(sys.modules, "coland.harness.tuning.problem", problem_module)
+    monkeypatch.setattr(cls, "__module__", "coland.harness.tuning.problem")
+    monkeypatch.setattr(cls, "__getstate__", lambda self: old)
+    raw = pickle.dumps(blob, protocol=pickle.HIGHEST_PROTOCOL)
+    monkeypatch.undo()
+    assert b"coland.harness.tuning.problem" in raw
+    with pytest.raises(ModuleNotFoundError):
+        pickle.loads(raw)
+    (out / CHECKPOINT).write_bytes(raw)
+    res = resume(out, more_gens=1, workers=1, progress=False)
+    assert res.generations == 5 and res.n_eval == 20
+    h = read_history(res.history)
+    pd.testing.assert_frame_equal(h.iloc[:16][NO_WALL],
+                                  read_history(straight.history)[NO_WALL], check_exact=True)
