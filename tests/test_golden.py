@@ -17,9 +17,14 @@ import golden  # noqa: E402
 
 
 @pytest.mark.parametrize("name", golden.SCENARIOS)
-def test_metrics_match_golden(name):
+def test_metrics_match_golden(name, shipped_flights):
     want = json.loads((golden.HERE / f"{name}.json").read_text(encoding="utf-8"))
-    moved = golden.compare(want, golden.current(name))
+    base = name.split(".v")[0]
+    from coland.harness.scenario import resolve_shipped
+
+    got = shipped_flights[base].metrics if resolve_shipped(base) == name else \
+        golden.current(name)
+    moved = golden.compare(want, got)
     assert not moved, f"{name}: metrics moved beyond tolerance:\n{golden.table(moved)}"
 
 

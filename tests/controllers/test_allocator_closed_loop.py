@@ -5,16 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coland.api import run_scenario
+from coland.api import RunResult, write_run
 from coland.controllers.fuzzy import engine, spec
 from coland.controllers.fuzzy.config import params_vector
 from coland.records.telemetry_csv import read_telemetry
 
 
 @pytest.fixture(scope="module")
-def fuzzy_run(tmp_path_factory):
+def fuzzy_run(tmp_path_factory, shipped_flights):
     out = tmp_path_factory.mktemp("runs") / "s1"
-    return run_scenario("scenario1", out=out, figures=False)
+    flight = shipped_flights["scenario1"]
+    write_run(flight, out, figures=False)
+    return RunResult(flight.scenario, flight.telemetry, flight.metrics, flight.manifest, out,
+                     flight)
 
 
 def test_shipped_scenario1_flies_the_fuzzy_allocator_with_the_default_vector(fuzzy_run):

@@ -13,8 +13,8 @@ from coland.harness.scenario import AgentIC, ScenarioError, load_scenario
 
 
 @pytest.fixture(scope="module")
-def runs():
-    return {name: run_scenario(name, write=False) for name in ("scenario1", "scenario2")}
+def runs(shipped_flights):
+    return {name: shipped_flights[name] for name in ("scenario1", "scenario2")}
 
 
 @pytest.mark.parametrize("name", ["scenario1", "scenario2"])

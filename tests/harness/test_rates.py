@@ -226,6 +226,7 @@ def _scales(res, agent: str) -> dict[str, float]:
     return out
 
 
+@pytest.mark.slow  # three full scenario1 flights per trio (~10 s each trio on 2 cores)
 @pytest.mark.parametrize("trio", list(TRIOS))
 def test_scenario1_metrics_agree_across_rates(trio):
     ctl_hz, rates = TRIOS[trio]
