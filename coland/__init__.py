@@ -16,8 +16,8 @@ __version__ = "0.1.0"
 
 _API = {
     "RunResult": "coland.api", "run_scenario": "coland.api", "write_run": "coland.api",
-    "Simulator": "coland.harness.simulator", "simulate": "coland.harness.simulator",
-    "Flight": "coland.harness.simulator",
+    "simulate": "coland.api", "Flight": "coland.api",
+    "Simulator": "coland.harness.simulator",
     "AgentIC": "coland.harness.scenario", "Obstacle": "coland.harness.scenario",
     "Scenario": "coland.harness.scenario", "ScenarioError": "coland.harness.scenario",
     "load_scenario": "coland.harness.scenario",

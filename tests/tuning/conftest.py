@@ -1,27 +1,12 @@
 """Fixtures for the tuning tests: short scenarios that fly in well under a second."""
 
-import dataclasses
 from importlib import resources
 from pathlib import Path
 
 import pytest
+from tuning_support import low_scenario
 
-from coland.harness.scenario import Scenario, load_scenario
-
-LOW_HEIGHTS_M = (40.0, 30.0, 35.0)  # scenario1's geometry from low heights: lands in ~25 s
-
-
-def low_scenario() -> Scenario:
-    """scenario1 with the agents 40 / 30 / 35 m high and a 30 s limit: every agent lands.
-
-    Its consensus is gentle (0.02 /s, not the shipped 0.1 /s), so the followers track their
-    reference closely and the hand-tuned vector stays inside Table 2's state rows.
-    """
-    sc = load_scenario("scenario1")
-    agents = tuple(dataclasses.replace(a, altitude_m=h)
-                   for a, h in zip(sc.agents, LOW_HEIGHTS_M, strict=True))
-    gentle = dataclasses.replace(sc.coordination, k_consensus_ps=0.02)
-    return sc.replace(name="scenario1_low", agents=agents, duration_s=30.0, coordination=gentle)
+from coland.harness.scenario import Scenario
 
 
 @pytest.fixture
@@ -66,13 +51,3 @@ def dying_executor(tmp_path):
     yield make
     for ex in made:
         ex.close()
-
-
-def cli_entry(argv, capsys):
-    """Run ``coland`` in process: (exit code, stdout, stderr)."""
-    from coland.cli import main as cli
-
-    with pytest.raises(SystemExit) as info:
-        cli.entry(argv)
-    cap = capsys.readouterr()
-    return info.value.code, cap.out, cap.err

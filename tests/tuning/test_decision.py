@@ -41,7 +41,7 @@ def _history(points=POINTS) -> pd.DataFrame:
 
 
 def _folder(tmp_path: Path, points=POINTS, pareto: bool = True) -> Path:
-    from conftest import low_scenario
+    from tuning_support import low_scenario
 
     d = tmp_path / "opt"
     d.mkdir()
@@ -150,7 +150,7 @@ def test_missing_pareto_csv_is_recomputed(tmp_path):
 
 
 def _entry(argv, capsys):
-    from conftest import cli_entry
+    from tuning_support import cli_entry
 
     return cli_entry(argv, capsys)
 

@@ -19,7 +19,7 @@ NO_WALL = list(hist.REPRODUCIBLE_COLUMNS)
 
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory):
-    from conftest import low_scenario
+    from tuning_support import low_scenario
 
     out = tmp_path_factory.mktemp("opt") / "straight"
     return optimize([low_scenario()], SETTINGS, out, workers=1, progress=False)

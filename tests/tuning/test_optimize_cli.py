@@ -13,7 +13,7 @@ COLAND = Path(sys.executable).parent / "coland"
 
 
 def _entry(argv, capsys):
-    from conftest import cli_entry
+    from tuning_support import cli_entry
 
     return cli_entry(argv, capsys)
 

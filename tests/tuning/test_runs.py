@@ -29,7 +29,7 @@ RUN_FILES = ("telemetry.csv", "manifest.json", "metrics.json", "figures/states.p
 
 
 def level_scenario() -> Scenario:
-    from conftest import low_scenario
+    from tuning_support import low_scenario
 
     sc = low_scenario()
     agents = tuple(dataclasses.replace(a, altitude_m=35.0) for a in sc.agents)
@@ -37,7 +37,7 @@ def level_scenario() -> Scenario:
 
 
 def _entry(argv, capsys):
-    from conftest import cli_entry
+    from tuning_support import cli_entry
 
     return cli_entry(argv, capsys)
 
