@@ -58,6 +58,21 @@ from coland.controllers.trim_schedule import TrimSchedule, lookup
 
 CONSENSUS = 0
 LEADER_FOLLOWER = 1
+NONE = 2
+
+FLOOR_BUFFER_M = 5.0
+"""Every agent's reference is kept above the obstacle's floor, whatever the law and the graph
+(the leader's repulsion of eq. 12 usually climbs well above it; close to the end of the glide it
+cannot, and followers would track neighbours still too low): a ramp that
+rises at :data:`FLOOR_CLIMB_SHARE` of the climb bound to ``top + clearance_margin +
+FLOOR_BUFFER_M`` at the obstacle's near edge and stays there until its far edge. The reference
+is steered onto the ramp with the time constant :data:`FLOOR_TAU_S`. Our choice (the paper's
+followers simply track the leader): without it, consensus followers whose neighbours are still
+low fly into an obstacle the leader climbed over, and a leader near the end of its glide flies
+into a tall one. The buffer covers the aircraft's lag behind
+its reference (≈2.5 m, README design notes)."""
+FLOOR_CLIMB_SHARE = 0.5
+FLOOR_TAU_S = 2.0
 
 BRAKE_SHARE = 0.5
 """Share of the acceleration bound a leader–follower reference keeps for braking onto its slot:
@@ -143,31 +158,57 @@ class CoordinationConfig:
 
 
 @kernel
+def _own_glide(X: np.ndarray, i: int, r_i: float, v_i: float, h0: float, x0: float,
+               tan_g: float, k_o: float, rho_a: float, ob: np.ndarray) -> float:
+    """Acceleration of a self-guided reference (the leader; every agent in mode ``none``):
+    eq. 12 with unit gains on the glide profile q_d(x) from the agent's IC, plus the obstacle's
+    push while the agent has not passed it."""
+    x = X[i, sig.X_]
+    q_d = h0 + tan_g * (x - x0)
+    qd_dot = tan_g * X[i, sig.V]
+    acc = (qd_dot - v_i) + (q_d - r_i)
+    if ob[0] > 0.0 and x <= ob[1] + ob[3]:
+        rho = math.sqrt((x - ob[1]) ** 2 + (r_i - ob[2]) ** 2)
+        if 0.0 < rho <= rho_a:
+            acc += k_o / rho * (1.0 / rho - 1.0 / rho_a)
+    return acc
+
+
+@kernel
+def _floor_rate(X: np.ndarray, i: int, r_i: float, ob: np.ndarray, max_climb: float) -> float:
+    """The least vertical speed that keeps an agent's reference above the obstacle's floor,
+    or −inf past the obstacle (see :data:`FLOOR_BUFFER_M`)."""
+    x = X[i, sig.X_]
+    if ob[0] <= 0.0 or x > ob[1] + ob[3]:
+        return -math.inf
+    speed = max(X[i, sig.V], 1.0)
+    grad = FLOOR_CLIMB_SHARE * max_climb / speed
+    target = ob[2] + ob[4] + FLOOR_BUFFER_M
+    ramp = target - grad * max(ob[1] - ob[3] - x, 0.0)
+    need = grad * speed + (ramp - r_i) / FLOOR_TAU_S
+    return min(need, max_climb)
+
+
+@kernel
 def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: np.ndarray,
                 d: np.ndarray, mode: int, leader: int, p: np.ndarray, ob: np.ndarray,
-                h0L: float, x0L: float, dt: float, lo: np.ndarray, step: np.ndarray,
+                h0: np.ndarray, x0: np.ndarray, dt: float, lo: np.ndarray, step: np.ndarray,
                 count: np.ndarray, elev: np.ndarray, alpha: np.ndarray) -> None:
     """One step of every agent's reference; fills R. ``p`` = [k, λ1, λ2, k_o, ρ_a, tan γ,
     V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead];
-    ``ob`` = [present, x_o, z_o, half length]."""
+    ``ob`` = [present, x_o, z_o, half length, clearance margin]; ``h0``, ``x0``: each agent's
+    initial height and along-track position (the start of its glide profile)."""
     n = X.shape[0]
     k_c, lam1, lam2, k_o, rho_a, tan_g, v_ref = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     max_sink, max_climb, max_acc, tau, h_c, gear, sink_g, h_flare, lead = (
         p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14], p[15])
     rL, vL = r[leader], v[leader]
-    # the leader: eq. 12 on the glide profile q_d(x), plus the obstacle's push
-    xL = X[leader, sig.X_]
-    q_d = h0L + tan_g * (xL - x0L)
-    qd_dot = tan_g * X[leader, sig.V]
-    acc_L = (qd_dot - vL) + (q_d - rL)
-    if ob[0] > 0.0 and xL <= ob[1] + ob[3]:
-        rho = math.sqrt((xL - ob[1]) ** 2 + (rL - ob[2]) ** 2)
-        if 0.0 < rho <= rho_a:
-            acc_L += k_o / rho * (1.0 / rho - 1.0 / rho_a)
+    acc_L = _own_glide(X, leader, rL, vL, h0[leader], x0[leader], tan_g, k_o, rho_a, ob)
     new_v = np.empty(n)
     for i in range(n):
-        if i == leader:
-            acc = acc_L
+        if i == leader or mode == NONE:
+            acc = acc_L if i == leader else _own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g,
+                                                       k_o, rho_a, ob)
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
         elif mode == LEADER_FOLLOWER:
@@ -189,7 +230,10 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
         # bounds: vertical speed, and the flare envelope at the aircraft's own wheel height
         w = max(X[i, sig.H] - gear, 0.0)
         sink_cap = min(max_sink, (w + h_c) / tau)
-        new_v[i] = min(max(vi, -sink_cap), max_climb)
+        vi = min(max(vi, -sink_cap), max_climb)
+        # whatever the law and the graph: never below the obstacle's floor
+        vi = max(vi, _floor_rate(X, i, r[i], ob, max_climb))
+        new_v[i] = vi
     for i in range(n):
         acc_i = (new_v[i] - v[i]) / dt if dt > 0.0 else 0.0
         v[i] = new_v[i]
@@ -200,7 +244,10 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
         R[i, sig.HDOT_REF] = v[i]
         # the path reference leads the reference's vertical speed by the aircraft's path lag
         R[i, sig.GAMMA_REF] = math.asin(min(max((v[i] + lead * acc_i) / v_ref, -1.0), 1.0))
-        R[i, sig.H_CONS] = r[leader] + (d[i] if mode == LEADER_FOLLOWER else 0.0)
+        if mode == NONE:
+            R[i, sig.H_CONS] = math.nan  # no coordination: no consensus target
+        else:
+            R[i, sig.H_CONS] = r[leader] + (d[i] if mode == LEADER_FOLLOWER else 0.0)
         R[i, sig.ELEV_TRIM] = lookup(lo, step, count, elev, i, X[i, sig.H])
         R[i, sig.ALPHA_TRIM] = lookup(lo, step, count, alpha, i, X[i, sig.H])
 
@@ -211,13 +258,14 @@ class Coordinator:
 
     def __init__(self, config: CoordinationConfig, glide: GlideConfig, agent_ids: Sequence[str],
                  offsets_m: Sequence[float], dt_s: float,
-                 obstacle: tuple[float, float, float] | None = None) -> None:
+                 obstacle: tuple[float, float, float, float] | None = None) -> None:
         """``offsets_m``: each agent's height above the leader (leader–follower); ``dt_s``: the
-        controller step; ``obstacle``: (x, top, length) of the ground obstacle, if any."""
-        if config.mode not in ("consensus", "leader_follower"):
-            raise ValueError(f"no coordination in mode {config.mode!r} (use GlideSlope)")
+        controller step; ``obstacle``: (x, top, length, clearance margin) of the ground
+        obstacle, if any. Mode ``none``: every agent guides itself along its own glide (the
+        leader's law), with the obstacle's push and the flare."""
         self.config = config
-        self.mode = CONSENSUS if config.mode == "consensus" else LEADER_FOLLOWER
+        self.mode = {"consensus": CONSENSUS, "leader_follower": LEADER_FOLLOWER,
+                     "none": NONE}[config.mode]
         self.leader = config.leader_index(agent_ids)
         self.speed_mps = glide.speed_mps
         self.dt = dt_s
@@ -229,8 +277,9 @@ class Coordinator:
                                glide.speed_mps, P.max_sink_mps, P.max_climb_mps,
                                P.max_accel_mps2, tau, P.touchdown_sink_mps * tau,
                                P.gear_height_m, sink_g, P.flare_height_m, P.gamma_lead_s])
-        self._ob = (np.zeros(4) if obstacle is None
-                    else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2]]))
+        self._ob = (np.zeros(5) if obstacle is None
+                    else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2],
+                                   obstacle[3]]))
         self._A = np.ascontiguousarray(config.adjacency_matrix(agent_ids), dtype=float)
         self._d = np.ascontiguousarray(offsets_m, dtype=float)
 
@@ -240,9 +289,8 @@ class Coordinator:
         n = len(X0)
         self._r = X0[:, sig.H].copy()
         self._v = X0[:, sig.HDOT].copy()
-        L = self.leader
-        self._h0L = float(X0[L, sig.H])
-        self._x0L = float(X0[L, sig.X_])
+        self._h0 = X0[:, sig.H].copy()
+        self._x0 = X0[:, sig.X_].copy()
         self._R = np.zeros((n, len(sig.REF)))
         self._R[:, sig.SPEED_REF] = self.speed_mps
         self._R[:, sig.Y_REF] = X0[:, sig.Y_]
@@ -253,7 +301,7 @@ class Coordinator:
     def _fill(self, X: np.ndarray, dt: float) -> None:
         s = self._s
         _coordinate(X, self._R, self._r, self._v, self._A, self._d, self.mode, self.leader,
-                    self._pvec, self._ob, self._h0L, self._x0L, dt, s.lo_m, s.step_m, s.count,
+                    self._pvec, self._ob, self._h0, self._x0, dt, s.lo_m, s.step_m, s.count,
                     s.elevator_rad, s.alpha_rad)
 
     def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:

@@ -19,7 +19,6 @@ import numpy as np
 from coland.controllers.autothrottle import Autothrottle
 from coland.controllers.base import Controller
 from coland.controllers.coordination import Coordinator
-from coland.controllers.glide import GlideSlope
 from coland.controllers.lateral import LateralHold
 from coland.controllers.pid import PidLongitudinal
 from coland.controllers.trim_schedule import TrimSchedule
@@ -111,12 +110,11 @@ def _kwargs(kwargs: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
 
 
-def build_reference(sc: Scenario) -> GlideSlope | Coordinator:
-    """The reference layer: each agent's own glide, or the coordination layer."""
+def build_reference(sc: Scenario) -> Coordinator:
+    """The reference layer: the coordination layer (in mode ``none`` every agent guides itself
+    along its own glide; the flare and the obstacle's avoidance always fly)."""
     c = sc.coordination
-    if c.mode == "none":
-        return GlideSlope.from_config(sc.glide)
     ob = sc.obstacle
-    obstacle = None if ob is None else (ob.x_m, ob.top_m, ob.length_m)
+    obstacle = None if ob is None else (ob.x_m, ob.top_m, ob.length_m, ob.clearance_margin_m)
     return Coordinator(c, sc.glide, sc.agent_ids, [a.offset_m for a in sc.agents],
                        sc.dt_s * sc.controller.rate_divisor, obstacle)

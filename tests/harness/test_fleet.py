@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from coland.api import run_scenario
+from coland.controllers import signals as sig
 from coland.controllers.coordination import CoordinationConfig
 from coland.harness.scenario import Limits, load_scenario
 from coland.harness.simulator import Fleet, Simulator
@@ -63,24 +64,34 @@ def test_glide_holds_at_other_controller_rates(divisor):
     assert df["phi_deg"].abs().max() < 1.0, f"wings stay level with divisor {divisor}"
 
 
-def test_scenario1_lands_every_agent_where_the_glide_meets_the_ground(full_scenario1):
+def test_scenario1_without_coordination_lands_each_agent_after_its_glide_and_flare(
+        full_scenario1):
+    """Each agent flies its own 3° glide down to the flare height (25 m of wheel height), then
+    the flare envelope w + h_c = (25 + h_c) e^(−t/τ) with τ = 25 / (sink − 0.3) and h_c = 0.3 τ
+    takes it to a 0.3 m/s touchdown after t_f = τ ln((25 + h_c)/h_c) ≈ 24.7 s. The aircraft
+    lags its reference by about a second and its sink at the IC is not yet the glide's, so the
+    times are checked to 3 s (one lag plus the start) and positions to V · 3 s."""
     m = full_scenario1.metrics
     assert m["fleet"]["landed_all"], "all three agents land"
+    tau = 25.0 / (SINK - 0.3)
+    h_c = 0.3 * tau
+    t_flare = tau * math.log((25.0 + h_c) / h_c)
     for a in full_scenario1.scenario.agents:
         am = m["agents"][a.id]
-        t_expected = (a.altitude_m - GEAR_M) / SINK
-        x_expected = (a.altitude_m - GEAR_M) / math.tan(math.radians(3.0))
-        assert am["touchdown_time_s"] == pytest.approx(t_expected, rel=0.01), (
-            f"{a.id}: touchdown after (h0 - gear)/(V sin 3°)")
-        assert am["touchdown_x_m"] == pytest.approx(x_expected, rel=0.01), (
-            f"{a.id}: touchdown where the 3° glide meets the ground")
-        assert am["touchdown_sink_rate_mps"] == pytest.approx(SINK, abs=0.8), (
-            f"{a.id}: no flare yet, so the sink rate is about the glide's 2.4 m/s")
+        t_glide = (a.altitude_m - GEAR_M - 25.0) / SINK
+        x_expected = (a.altitude_m - GEAR_M - 25.0) / math.tan(math.radians(3.0)) + \
+            46.0 * t_flare
+        assert am["touchdown_time_s"] == pytest.approx(t_glide + t_flare, abs=3.0), (
+            f"{a.id}: touchdown after its glide and the flare")
+        assert am["touchdown_x_m"] == pytest.approx(x_expected, abs=46.0 * 3.0), (
+            f"{a.id}: touchdown where its glide and flare meet the ground")
+        assert am["touchdown_sink_rate_mps"] == pytest.approx(0.3, abs=0.2), (
+            f"{a.id}: the flare always flies: a gentle 0.3 m/s touchdown")
         assert am["J2"] == 0.0, f"{a.id}: TVC never moves with the baseline"
         assert am["J1"] > 0.0, f"{a.id}: the elevator works"
     spread = m["fleet"]["touchdown_spread_s"]
     assert spread == pytest.approx(100.0 / SINK, rel=0.02), (
-        "no coordination yet: touchdowns spread by the 100 m height difference / sink rate")
+        "no coordination: touchdowns spread by the 100 m height difference / sink rate")
 
 
 def test_agent_flies_the_same_alone_or_with_others():
@@ -136,12 +147,26 @@ def test_effort_is_the_full_rate_integral_of_the_deviation_from_trim_squared():
     assert abs(trim[-1] - trim[0]) > 1e-4, "the trim follows the height (it is scheduled)"
 
 
-def test_obstacle_without_avoidance_is_hit_by_the_leader():
-    sc = _pid(load_scenario("scenario2"))
-    out, df = _fly(sc)
+class _TrimHold:
+    """An open-loop longitudinal controller: the elevator at the trim of the current height,
+    the nozzle at 0 — the aircraft flies its trim glide and ignores its reference."""
+
+    def reset(self, trim):
+        pass
+
+    def step(self, X, R, U, dt_s):
+        U[:, sig.ELEVATOR] = R[:, sig.ELEV_TRIM]
+        U[:, sig.TVC] = 0.0
+
+
+def test_an_aircraft_that_ignores_its_reference_hits_the_obstacle():
+    sc = load_scenario("scenario2")
+    sim = Simulator(sc, longitudinal=_TrimHold())
+    out = sim.run()
+    df = sim.telemetry()
     term = dict(zip(sc.agent_ids, out.termination, strict=True))
     # A1 from 560 m is at 560 − 10333·tan 3° ≈ 18.5 m at the obstacle (top 50 m): it hits it.
-    assert term["A1"] == "crash_obstacle", "the baseline does not avoid the obstacle"
+    assert term["A1"] == "crash_obstacle", "flying the trim glide, A1 hits the obstacle"
     assert term["A2"] == term["A3"] == "landed", "A2/A3 touch down before the obstacle"
     last = df[df["agent"] == "A1"].iloc[-1]
     ob = sc.obstacle
