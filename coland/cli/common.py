@@ -56,10 +56,35 @@ def format_summary(metrics: dict[str, Any]) -> str:
 
 
 def out_folder(folder: Path, label: str = "") -> None:
-    """Create output folder ``folder`` (``label``, e.g. "--out ", prefixes the messages)."""
-    if folder.exists() and not folder.is_dir():
-        raise Fail(f"{label}{folder}: exists and is not a folder")
+    """Create output folder ``folder`` and its missing parents (``label``, e.g. "--out ",
+    prefixes the messages): one line when a file is in the way or it cannot be created."""
+    from coland.records.rundir import creatable_message
+
+    msg = creatable_message(folder)
+    if msg is not None:
+        raise Fail(f"{label}{msg}")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise Fail(f"{label}{folder}: cannot create the folder: {exc}") from None
+        raise Fail(f"{label}{folder}: cannot create the folder: {exc.strerror or exc}") from None
+
+
+def out_file(path: Path, label: str = "") -> None:
+    """Make ready to write file ``path``: not a folder, its folder created if missing."""
+    from coland.records.rundir import creatable_message
+
+    if path.is_dir():
+        raise Fail(f"{label}{path}: is a folder, expected a file name")
+    msg = creatable_message(path.parent if path.exists() else path)
+    if msg is not None:
+        raise Fail(f"{label}{msg}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise Fail(f"{label}{path}: cannot create its folder: {exc.strerror or exc}") from None
+
+
+def write_failure(label: str, path: Path, exc: OSError) -> Fail:
+    """The one line for an ``OSError`` met writing ``path``: the reason in words."""
+    where = f" {exc.filename}" if exc.filename and str(exc.filename) != str(path) else ""
+    return Fail(f"{label}{path}: cannot write{where}: {exc.strerror or exc}")

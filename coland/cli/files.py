@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from coland.cli.common import Fail, format_summary, out_folder
+from coland.cli.common import Fail, format_summary, out_folder, write_failure
 from coland.harness.scenario import ScenarioError
 
 # --- coland plot / replay and compare --plot: figures and metrics again, from the files ------
@@ -37,15 +37,10 @@ def _run_files(target: Path, allow_csv: bool) -> tuple[Path, Path]:
 
 def _load_run(csv: Path, manifest: Path) -> tuple[Any, Any]:
     """The telemetry table of ``csv`` and the scenario recorded in ``manifest``."""
-    import json
-
     from coland.harness.scenario import scenario_from_dict
     from coland.records.telemetry_csv import TelemetryError, read_telemetry
 
-    try:
-        doc = json.loads(manifest.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise Fail(f"{manifest}: cannot be read as JSON: {exc}") from None
+    doc = _read_json(manifest, "a run's manifest (JSON)")
     if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict):
         raise Fail(f"{manifest}: expected an object with a 'scenario' object, found none")
     try:
@@ -54,18 +49,25 @@ def _load_run(csv: Path, manifest: Path) -> tuple[Any, Any]:
     except (ScenarioError, TelemetryError) as exc:
         raise Fail(str(exc)) from None
     except OSError as exc:
-        raise Fail(f"{csv}: cannot be read: {exc}") from None
+        raise Fail(f"{csv}: cannot be read: {exc.strerror or exc}") from None
     return df, sc
 
 
-def _write_run_figures(df: Any, sc: Any, folder: Path) -> list[Path]:
+def _read_json(path: Path, expected: str) -> Any:
+    """The JSON document of ``path``, or one line saying why it is not one."""
+    from coland.records.files import read_json_file
+
+    return read_json_file(path, "file", expected, Fail)
+
+
+def _write_run_figures(df: Any, sc: Any, folder: Path, label: str = "") -> list[Path]:
     from coland.api import write_figures
 
-    out_folder(folder)
+    out_folder(folder, label)
     try:
         return write_figures(df, sc, folder)
     except OSError as exc:
-        raise Fail(f"{folder}: cannot write the figures: {exc}") from None
+        raise write_failure(label, folder, exc) from None
 
 
 def _leaves(obj: Any, path: str = "") -> dict[str, Any]:
@@ -109,7 +111,8 @@ def plot_cmd(run_dir: Path, out: Path | None) -> None:
     """
     csv, manifest = _run_files(run_dir, allow_csv=False)
     df, sc = _load_run(csv, manifest)
-    for path in _write_run_figures(df, sc, out if out is not None else run_dir / "figures"):
+    folder, label = (out, "--out ") if out is not None else (run_dir / "figures", "")
+    for path in _write_run_figures(df, sc, folder, label):
         click.echo(str(path))
 
 
@@ -131,30 +134,32 @@ def replay_cmd(target: Path, out: Path | None) -> None:
 
     csv, manifest = _run_files(target, allow_csv=True)
     df, sc = _load_run(csv, manifest)
+    recorded_path = csv.parent / "metrics.json"
+    recorded = None  # read before anything is written: a corrupt file leaves nothing behind
+    if recorded_path.is_file():
+        recorded = _read_json(recorded_path, "a run's metrics (JSON)")
+        if not isinstance(recorded, dict):
+            raise Fail(f"{recorded_path}: expected a JSON object (a run's metrics), found "
+                       f"{type(recorded).__name__}")
     try:  # the JSON form, as metrics.json holds it: tuples become lists
         metrics = json.loads(json.dumps(metrics_for(df, sc), allow_nan=False))
     except ValueError as exc:
         raise Fail(f"{csv}: cannot compute metrics: {exc}") from None
-    folder = out if out is not None else csv.parent / "replay"
-    out_folder(folder)
+    folder, label = (out, "--out ") if out is not None else (csv.parent / "replay", "")
+    out_folder(folder, label)
     try:
         write_json(metrics, folder / "metrics.json")
     except OSError as exc:
-        raise Fail(f"{folder}: cannot write metrics.json: {exc}") from None
-    figures = _write_run_figures(df, sc, folder / "figures")
+        raise write_failure(label, folder / "metrics.json", exc) from None
+    figures = _write_run_figures(df, sc, folder / "figures", label)
     click.echo(f"replay of {csv}: scenario {sc.name}, {df['agent'].nunique()} agents, "
                f"{len(df)} rows")
     click.echo(format_summary(metrics))
     for path in [folder / "metrics.json", *figures]:
         click.echo(f"wrote {path}")
-    recorded_path = csv.parent / "metrics.json"
-    if not recorded_path.is_file():
+    if recorded is None:
         click.echo(f"metrics: no {recorded_path} to compare with")
         return
-    try:
-        recorded = json.loads(recorded_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise Fail(f"{recorded_path}: cannot be read as JSON: {exc}") from None
     diff = metrics_diff(recorded, metrics)
     if not diff:
         click.echo(f"metrics: identical to {recorded_path}")
@@ -182,7 +187,7 @@ def _compare_telemetry(runs: tuple[Path, ...]) -> list[tuple[str, Any]]:
         except TelemetryError as exc:
             raise Fail(str(exc)) from None
         except OSError as exc:
-            raise Fail(f"{csv}: cannot be read: {exc}") from None
+            raise Fail(f"{csv}: cannot be read: {exc.strerror or exc}") from None
     return tables
 
 
@@ -197,7 +202,7 @@ def _write_compare_plot(tables: list[tuple[str, Any]], path: Path) -> None:
     try:
         save_figure(fig, path, dpi=150)
     except OSError as exc:
-        raise Fail(f"--plot {path}: cannot write: {exc}") from None
+        raise write_failure("--plot ", path, exc) from None
     click.echo(f"wrote {path}")
 
 # --- end of coland plot / replay / compare --plot ---------------------------------------------

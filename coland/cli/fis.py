@@ -8,7 +8,7 @@ from typing import Any
 import click
 
 from coland import __version__
-from coland.cli.common import Fail, out_folder
+from coland.cli.common import Fail, out_file, out_folder, write_failure
 
 # --- coland fis: export, import and plot the two fuzzy inference systems ---------------------
 # (formats in coland/records/fis_write.py, fis_read.py and coland/records/params.py, figures
@@ -58,7 +58,7 @@ def fis_export_cmd(params_path: Path | None, fmt: str, out: Path) -> None:
     try:
         paths = export_fis(x, out, fmt)
     except OSError as exc:
-        raise Fail(f"--out {out}: cannot write: {exc}") from None
+        raise write_failure("--out ", out, exc) from None
     for p in paths:
         click.echo(str(p))
 
@@ -91,6 +91,8 @@ def fis_import_cmd(files: tuple[Path, ...], params_path: Path | None, out: Path 
         sources = {read_fis(f)[0].name: str(f) for f in files}
     except FisFormatError as exc:
         raise Fail(str(exc)) from None
+    if out is not None:
+        out_file(out, "--out ")
     for fis in spec.SYSTEMS:
         if fis.name not in sources:
             sources[fis.name] = base_source
@@ -107,7 +109,7 @@ def fis_import_cmd(files: tuple[Path, ...], params_path: Path | None, out: Path 
     try:
         save_params(out, x, provenance)
     except OSError as exc:
-        raise Fail(f"--out {out}: cannot write: {exc}") from None
+        raise write_failure("--out ", out, exc) from None
     click.echo(f"wrote {out}")
 
 
@@ -136,7 +138,7 @@ def fis_plot_cmd(params_path: Path | None, out: Path) -> None:
             try:
                 save_figure(fig, path)
             except OSError as exc:
-                raise Fail(f"--out {out}: cannot write {path.name}: {exc}") from None
+                raise write_failure("--out ", path, exc) from None
             click.echo(str(path))
 
 # --- end of coland fis ------------------------------------------------------------------------

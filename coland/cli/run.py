@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from coland.cli.common import Fail, finite, format_summary
+from coland.cli.common import Fail, finite, format_summary, out_file
 from coland.cli.files import _compare_telemetry, _write_compare_plot
 from coland.harness.scenario import ScenarioError
 
@@ -33,17 +33,63 @@ def run_cmd(scenario: str, out: Path | None, controller: str | None, params_file
     Writes telemetry.csv, manifest.json, metrics.json and figures/ into the run folder, prints
     the folder and a summary table.
     """
-    from coland.api import run_scenario
+    from coland.api import DEFAULT_RUNS_ROOT, run_scenario
+    from coland.harness.trim import TrimError
     from coland.records.params import ParamsError, load_params
+    from coland.records.rundir import write_error_message
 
+    label = "--out " if out is not None else ""
     try:
         params = load_params(params_file)[0] if params_file is not None else None
+        _check_out(out)  # before the flight: a long flight must not end in "cannot write"
         result = run_scenario(scenario, out=out, controller=controller, duration_s=duration_s,
                               rate_hz=rate_hz, params=params, figures=not no_figures)
-    except (ScenarioError, FileExistsError, ParamsError) as exc:
+    except (ScenarioError, ParamsError) as exc:
         raise Fail(str(exc)) from None
+    except TrimError as exc:
+        raise Fail(_trim_message(scenario, exc)) from None
+    except OSError as exc:  # the run folder could not be written (RunDir removed the partial)
+        target = out if out is not None else DEFAULT_RUNS_ROOT
+        if exc.errno is None:  # the run-folder checks' own one-line message (taken meanwhile)
+            raise Fail(f"{label}{exc}") from None
+        if str(exc.filename or "").startswith(str(target)):
+            raise Fail(f"{label}{write_error_message(target, exc)}") from None
+        raise Fail(f"{exc.filename or scenario}: {exc.strerror or exc}") from None
     click.echo(f"run folder: {result.run_dir}")
     click.echo(format_summary(result.metrics))
+
+
+def _check_out(out: Path | None) -> None:
+    """One line (exit 2) when ``--out`` (or the default runs/ folder) cannot take a new run."""
+    from coland.api import DEFAULT_RUNS_ROOT
+    from coland.records.rundir import check_run_folder, creatable_message
+
+    if out is None:
+        msg = creatable_message(DEFAULT_RUNS_ROOT)
+        if msg is not None:
+            raise Fail(f"{msg} (the default folder of runs; or give --out)")
+        return
+    try:
+        check_run_folder(out)
+    except OSError as exc:
+        raise Fail(f"--out {exc}") from None
+
+
+def _trim_message(scenario: str, exc: Exception) -> str:
+    """A failed trim as one line naming the scenario's file and the agent's field."""
+    from coland.api import resolve
+    from coland.harness.scenario import resolve_shipped
+    from coland.harness.trim import explain_trim_error
+
+    try:
+        sc, _ = resolve(scenario)
+    except (ScenarioError, OSError, ValueError):
+        return f"{scenario}: {exc}"
+    if str(scenario).endswith(".json"):
+        where = f"{scenario}: scenario"
+    else:
+        where = resolve_shipped(str(scenario)) or str(scenario)
+    return f"{where}: {explain_trim_error(exc, sc.agents)}"  # type: ignore[arg-type]
 
 
 @click.command("compare")
@@ -62,6 +108,8 @@ def compare_cmd(runs: tuple[Path, ...], markdown: bool, plot_path: Path | None) 
     if plot_path is not None and plot_path.suffix.lower() != ".png":
         raise Fail(f"--plot {plot_path}: expected a .png file name")
     tables = _compare_telemetry(runs) if plot_path is not None else None
+    if plot_path is not None:
+        out_file(plot_path, "--plot ")
     click.echo(format_table(rows, markdown=markdown))
     if plot_path is not None and tables is not None:
         _write_compare_plot(tables, plot_path)
@@ -89,8 +137,12 @@ def trim_cmd(altitudes: tuple[float, ...], speed_mps: float, gamma_deg: float,
         raise Fail(f"--speed: must be > 0 (got {speed_mps})")
     try:
         table = trim_table(aircraft, alts, speed_mps, gamma_deg)
-    except (AircraftNotFoundError, TrimError) as exc:
-        raise Fail(str(exc)) from None
+    except AircraftNotFoundError as exc:
+        raise Fail(f"--aircraft: {exc}") from None
+    except TrimError as exc:
+        raise Fail(f"JSBSim finds no trim (steady glide) of {aircraft} at --altitude "
+                   f"{exc.altitude_m:g} m, --speed {speed_mps:g} m/s, --gamma {gamma_deg:g} deg: "
+                   f"{exc.reason}") from None
     click.echo(f"trim of {aircraft} at V = {speed_mps:g} m/s, gamma = {gamma_deg:g} deg")
     click.echo(f"{'h [m]':>8} {'alpha [deg]':>12} {'theta [deg]':>12} {'elevator [deg]':>15} "
                f"{'throttle':>9} {'thrust [N]':>11}")

@@ -3,9 +3,11 @@ one clear error message (naming the file) for each way it can fail."""
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
 from pathlib import Path
+from typing import Any
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
@@ -32,13 +34,55 @@ def write_text_atomic(path: Path, text: str) -> None:
 
 def read_user_file(path: Path, noun: str, expected: str, error: type[Exception]) -> str:
     """The text of a file the user named; ``error(message)`` naming the file when it is
-    missing ("no such <noun>"), a folder ("is a folder, expected <expected>") or unreadable."""
+    missing ("no such <noun>"), a folder ("is a folder, expected <expected>"), unreadable, or
+    not UTF-8 text (the line of the first bad byte)."""
     p = Path(path)
     if not p.exists():
         raise error(f"{p}: no such {noun}")
     if p.is_dir():
         raise error(f"{p}: is a folder, expected {expected}")
     try:
-        return p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"{p}: cannot be read: {exc}") from None
+        data = p.read_bytes()
+    except OSError as exc:
+        raise error(f"{p}: cannot be read: {exc.strerror or exc}") from None
+    return decode_utf8(data, str(p), expected, error)
+
+
+def decode_utf8(data: bytes, source: str, expected: str, error: type[Exception]) -> str:
+    """``data`` as UTF-8 text, or ``error("<source>: not UTF-8 text (byte 0x.. at line N,
+    column C), expected <expected>")``."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line, col = line_col(data, exc.start)
+        raise error(f"{source}: not UTF-8 text (byte 0x{data[exc.start]:02x} at line {line}, "
+                    f"column {col}), expected {expected}") from None
+
+
+def line_col(data: bytes | str, pos: int) -> tuple[int, int]:
+    """1-based line and column of offset ``pos`` in ``data``."""
+    nl = b"\n" if isinstance(data, bytes) else "\n"
+    line = data.count(nl, 0, pos) + 1  # type: ignore[arg-type]
+    return line, pos - (data.rfind(nl, 0, pos) + 1) + 1  # type: ignore[arg-type]
+
+
+def read_json_file(path: Path, noun: str, expected: str, error: type[Exception]) -> Any:
+    """The JSON document in a file the user named, with :func:`read_user_file`'s messages and
+    one for an empty file and for text that is not JSON (its line and column; "truncated" when
+    the text ends inside a value)."""
+    text = read_user_file(path, noun, expected, error)
+    return parse_json(text, str(path), expected, error)
+
+
+def parse_json(text: str, source: str, expected: str, error: type[Exception]) -> Any:
+    """``json.loads(text)`` with one-line errors naming ``source`` (see :func:`read_json_file`)."""
+    if not text.strip():
+        raise error(f"{source}: empty file, expected {expected}")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        if exc.pos >= len(text.rstrip()):
+            raise error(f"{source}: not valid JSON: it ends in the middle of a value at line "
+                        f"{exc.lineno}, column {exc.colno} (truncated?)") from None
+        raise error(f"{source}: not valid JSON at line {exc.lineno}, column {exc.colno}: "
+                    f"{exc.msg}") from None

@@ -8,12 +8,16 @@ and their units are :mod:`coland.harness.telemetry`'s.
 
 from __future__ import annotations
 
+import csv
+import io
+import math
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from coland.harness.telemetry import COLUMNS, INT_COLUMNS, STR_COLUMNS, as_int64, canonical_columns
+from coland.records.files import decode_utf8
 
 _NA_TOKENS: list[str] = ["NaN", "nan", ""]
 _STR_DTYPE = "str"  # the default string dtype of the installed pandas
@@ -59,32 +63,84 @@ def read_telemetry(path: Path) -> pd.DataFrame:
         ``agent``/``status`` strings, every other column float64).
 
     Raises:
-        TelemetryError: If the file is empty, the header lacks required columns or repeats a
-            column, or a value cannot be parsed with its column's type.
+        TelemetryError: If the file is empty, not UTF-8, truncated (it does not end with a
+            newline: :func:`write_csv` ends every line with one), the header lacks required
+            columns or repeats a column, a line has the wrong number of values, or a value
+            cannot be parsed with its column's type. The message names the file and, for the
+            last three, the line.
+        OSError: If the file cannot be read.
     """
     source = str(path)
-    try:
-        header = pd.read_csv(path, header=None, nrows=1, dtype=str, keep_default_na=False)
-    except pd.errors.EmptyDataError:
-        raise TelemetryError(f"{source}: empty file, expected a header line") from None
-    names = [str(c) for c in header.iloc[0].tolist()]
+    data = Path(path).read_bytes()
+    if not data.strip():
+        raise TelemetryError(f"{source}: empty file, expected a header line")
+    text = decode_utf8(data, source, "a telemetry CSV", TelemetryError)
+    if not text.endswith("\n"):
+        raise TelemetryError(f"{source}: truncated at line {text.count(chr(10)) + 1}: the file "
+                             "ends in the middle of that line (coland ends every line with a "
+                             "newline)")
+    names = next(csv.reader([text[: text.index("\n")].rstrip("\r")]), [])
     _check_columns(names, source)
     floats = [c for c in names if c not in INT_COLUMNS and c not in STR_COLUMNS]
     try:
         df = pd.read_csv(
-            path,
+            io.StringIO(text),
             dtype={
                 **{c: np.float64 for c in floats},
                 **{c: str for c in (*INT_COLUMNS, *STR_COLUMNS)},
             },
             keep_default_na=False,
             na_values={c: _NA_TOKENS for c in floats},
-            encoding="utf-8",
+            skip_blank_lines=False,  # a blank line is an error, and line numbers stay right
             **_READ_KWARGS,
         )
-    except ValueError as exc:
-        raise TelemetryError(f"{source}: cannot parse telemetry: {exc}") from exc
-    return _coerce(df, source)
+        return _coerce(df, source)
+    except ValueError as exc:  # pandas' parser errors and TelemetryError
+        where = _locate(text, names)
+        if where is not None:
+            raise TelemetryError(f"{source}: {where}") from None
+        if isinstance(exc, TelemetryError):
+            raise
+        raise TelemetryError(f"{source}: cannot parse telemetry: {exc}") from None
+
+
+def _locate(text: str, names: list[str]) -> str | None:
+    """The first line of ``text`` (after the header ``names``) with the wrong number of values
+    or a value its column's type refuses, described in words; None if there is none."""
+    reader = csv.reader(io.StringIO(text, newline=""))
+    next(reader)
+    for row in reader:
+        n = reader.line_num
+        if len(row) != len(names):
+            if not row:
+                return f"line {n} is empty, expected {len(names)} values"
+            return f"line {n} has {len(row)} values, the header has {len(names)}"
+        for name, value in zip(names, row, strict=True):
+            if name in STR_COLUMNS:
+                if value == "":
+                    return f"line {n}, column {name!r}: empty, expected a string"
+            elif name in INT_COLUMNS:
+                if not _integral(value):
+                    return f"line {n}, column {name!r}: {value!r} is not an integer"
+            elif value not in _NA_TOKENS and not _number(value):
+                return f"line {n}, column {name!r}: {value!r} is not a number"
+    return None
+
+
+def _number(value: str) -> bool:
+    try:
+        float(value)
+    except ValueError:
+        return False
+    return True
+
+
+def _integral(value: str) -> bool:
+    try:
+        v = float(value)
+    except ValueError:
+        return False
+    return math.isfinite(v) and v == round(v)
 
 
 def _check_columns(names: list[str], source: str) -> None:
