@@ -1,8 +1,10 @@
 """Build a scenario in code, vary it, fly it, print metrics, save one plot.
 
-Four agents (one more than the paper) start from 400-550 m on lanes whose spacing is varied;
-each run's minimum separation and touchdown spread are printed and the trajectories of the
-closest-spaced run are saved as a figure.
+Four agents (one more than the paper) start from 550-400 m on lanes whose spacing is varied and
+fly the defaults: the tuned fuzzy allocator, consensus over a complete graph led by the first
+(highest) agent, the flare. Each run's minimum separation and touchdown spread are printed (the
+agents agree on their height, so the closest approach is the lane spacing, and they touch down
+together) and the trajectories of the closest-spaced run are saved as a figure.
 
     python examples/lane_spacing_study.py [--duration S] [--out DIR]
 """
@@ -19,9 +21,10 @@ from coland.plots.style import save_figure
 
 
 def make_scenario(spacing_m: float, duration_s: float) -> Scenario:
-    """Four agents on parallel lanes ``spacing_m`` apart, Table 4 speeds and attitudes."""
+    """Four agents on parallel lanes ``spacing_m`` apart, Table 4 speeds and attitudes; every
+    other field takes its default (the recommended configuration)."""
     agents = tuple(
-        AgentIC(id=f"U{k + 1}", altitude_m=400.0 + 50.0 * k, lane_offset_m=spacing_m * (k - 1.5))
+        AgentIC(id=f"U{k + 1}", altitude_m=550.0 - 50.0 * k, lane_offset_m=spacing_m * (k - 1.5))
         for k in range(4)
     )
     return Scenario(name=f"lanes{spacing_m:g}", agents=agents, duration_s=duration_s,

@@ -87,16 +87,17 @@ MODES = ("none", "consensus", "leader_follower")
 class CoordinationConfig:
     """The coordination layer (``[coordination]``): which law, who leads, over which graph.
 
-    ``mode``: ``none`` (each agent holds its own glide, :mod:`coland.controllers.glide`),
-    ``consensus`` (eq. 11 over the graph), ``leader_follower`` (eq. 12, with the obstacle's
-    repulsion on the leader). ``leader``: an agent id (default the first agent). ``graph``: who
+    ``mode``: ``consensus`` (eq. 11 over the graph; the default, the paper's scenario 1),
+    ``leader_follower`` (eq. 12; the paper's scenario 2), ``none`` (every agent guides itself
+    along its own glide; no coordination). Whatever the mode, every agent flares and avoids the
+    obstacle. ``leader``: an agent id (default the first agent). ``graph``: who
     hears whom (:mod:`coland.controllers.graph`), ``custom`` with ``adjacency`` (n × n,
     a_ij ≥ 0: agent i hears agent j; the leader's row is ignored). Every follower must have a
     path to the leader. ``gamma_lead_s``: how far the flight-path reference leads the
     reference's vertical speed (γ_ref = asin((ḣ_ref + τ ḧ_ref)/V); 0 = no lead).
     """
 
-    mode: str = choice("none", MODES, doc="coordination law")
+    mode: str = choice("consensus", MODES, doc="coordination law")
     leader: str = documented("", doc="id of the leading agent ('' = the first agent)")
     graph: str = choice("complete", GRAPHS, doc="communication graph")
     adjacency: tuple[tuple[float, ...], ...] = documented(

@@ -81,13 +81,14 @@ _CUSTOM = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 class ControllerConfig:
     """Which longitudinal controller flies, at which rate, with which gains.
 
-    ``longitudinal``: ``fuzzy`` (the paper's allocator), ``pid`` (the elevator-only baseline),
+    ``longitudinal``: ``fuzzy`` (the paper's allocator with the shipped tuned vector: the
+    default), ``pid`` (the elevator-only baseline),
     or a user's controller as ``"package.module:ClassName"`` (found on ``sys.path``; built with
     ``custom`` as keyword arguments; see ``docs/architecture.md``). The autothrottle and the
     lateral hold always fly.
     """
 
-    longitudinal: str = documented("pid", doc="pid, fuzzy, or 'package.module:ClassName'")
+    longitudinal: str = documented("fuzzy", doc="fuzzy, pid, or 'package.module:ClassName'")
     rate_divisor: int = ranged(3, 1, 1000, doc="controllers run every rate_divisor FDM ticks")
     pid: PidConfig = documented(default_factory=PidConfig, doc="the baseline's gains")
     fuzzy: FuzzyConfig = documented(default_factory=FuzzyConfig, doc="the fuzzy allocator")
