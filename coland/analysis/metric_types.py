@@ -36,6 +36,14 @@ class SeparationEvent(TypedDict):
     distance_m: float
 
 
+class Verdict(TypedDict):
+    """Whether the fleet landed safely, and every reason it did not
+    (:mod:`coland.analysis.verdict`)."""
+
+    passed: bool
+    failures: list[str]
+
+
 class FleetMetrics(TypedDict):
     """The fleet's metrics (``metrics["fleet"]``)."""
 
@@ -48,6 +56,7 @@ class FleetMetrics(TypedDict):
     consensus_error_rms_m: float | None
     min_obstacle_clearance_m: float | None
     obstacle_cleared_all: bool | None
+    verdict: Verdict
 
 
 class Metrics(TypedDict):

@@ -79,6 +79,8 @@ Fleet (``result["fleet"]``):
   landed); ``None`` when no such row has a finite error (no coordination).
 * ``min_obstacle_clearance_m`` [m]: min of the agents' ``min_obstacle_clearance_m`` over agents
   that reached the wall; ``None`` without an obstacle or if none reached it.
+* ``verdict``: ``{"passed": bool, "failures": [...]}``, whether the fleet landed safely
+  (:mod:`coland.analysis.verdict` defines it).
 * ``obstacle_cleared_all`` [bool]: every agent that reached the wall passed it with clearance
   ≥ ``clearance_margin_m`` (an agent that stopped short of it neither cleared nor struck it; a
   strike ends the flight inside the wall, so it is counted); ``None`` when the fleet
@@ -94,6 +96,7 @@ import numpy as np
 import pandas as pd
 
 from coland.analysis.metric_types import Metrics
+from coland.analysis.verdict import verdict
 
 LANDED = "landed"
 """Termination status of an agent that touched down normally."""
@@ -176,6 +179,8 @@ def compute_metrics(
     agents = _agent_metrics(df, agent_ids)
     fleet = _fleet_metrics(df, agent_ids, agents, separation_threshold_m)
     fleet.update(_response_and_clearance(df, agent_ids, agents, obstacle))
+    fleet["verdict"] = verdict(agents, fleet, None if obstacle is None
+                               else float(obstacle.clearance_margin_m))
     return {"agents": agents, "fleet": fleet}  # type: ignore[return-value, typeddict-item]
 
 
