@@ -138,6 +138,9 @@ def apply_overrides(scenario: Scenario, *, controller: str | None = None,
         changes["rate_hz"] = rate_hz
         changes["log_divisor"] = round(rate_hz / log_hz)
         ctl = dataclasses.replace(ctl, rate_divisor=round(rate_hz / control_hz))
+    if params is not None and controller not in (None, "fuzzy"):
+        raise ScenarioError(f"params: a fuzzy parameter vector flies the fuzzy allocator; it "
+                            f"cannot be combined with controller {controller!r}")
     if params is not None:
         try:
             values = params_from_vector(params)
@@ -269,26 +272,16 @@ def metrics_for(df: pd.DataFrame, scenario: Scenario) -> Metrics:
 def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
     """Draw the run's figures from its telemetry into ``folder`` (PNG, 150 dpi).
 
-    Files: ``states.png`` (the paper's Figures 3/5), ``actuators.png`` (Figures 4/6) and
-    ``trajectory.png`` (x–h with the obstacle). Existing files are replaced.
+    Files: ``states.png`` (the paper's Figures 3/5, with h − h_cons and h − h_ref),
+    ``actuators.png`` (Figures 4/6) and ``trajectory.png`` (x–h with the obstacle, and the
+    touchdown against time), titled with the scenario's description (else its name). Existing
+    files are replaced. With two or more cores on Linux, ``states.png`` is drawn in a forked
+    process at the same time as the other two (:mod:`coland.plots.runfigs`).
 
     Returns:
         The paths written, in that order.
     """
-    from coland.plots.flight import (  # matplotlib only when drawing
-        actuators_figure,
-        states_figure,
-        trajectory_figure,
-    )
-    from coland.plots.style import save_figure
+    from coland.plots.runfigs import write_run_figures  # matplotlib only when drawing
 
     folder.mkdir(parents=True, exist_ok=True)
-    title = f"{sc.name}: {sc.description}" if sc.description else sc.name
-    draw = {"states.png": lambda: states_figure(df, title=title),
-            "actuators.png": lambda: actuators_figure(df, title=title),
-            "trajectory.png": lambda: trajectory_figure(df, sc.obstacle, title=title)}
-    paths = []
-    for name, make in draw.items():  # one open figure at a time
-        save_figure(make(), folder / name, dpi=150)
-        paths.append(folder / name)
-    return paths
+    return write_run_figures(df, sc.obstacle, sc.description or sc.name, folder, dpi=150)

@@ -19,6 +19,7 @@ flights are identical, and prints each agent's touchdown next to the shipped fuz
 from __future__ import annotations
 
 import math
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -136,6 +137,8 @@ def scenario_text() -> str:
     shipped = 'longitudinal = "fuzzy"'
     assert text.count(shipped) == 1, "scenario1 names its longitudinal controller once"
     custom = "".join(f"{k} = {v!r}\n" for k, v in GAINS.items())
+    # the fuzzy allocator's own table would have no effect with another controller: drop it
+    text = re.sub(r"\[controller\.fuzzy\]\n(?:[^\n\[]+\n)*", "", text)
     return text.replace(shipped, f'longitudinal = "{TARGET}"') + f"\n[controller.custom]\n{custom}"
 
 

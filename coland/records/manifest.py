@@ -88,7 +88,7 @@ def scenario_of_manifest(path: Path) -> Scenario:
     again as it did: that is an error naming both hashes.
     """
     doc = read_manifest(path)
-    sc = scenario_from_dict(doc["scenario"], source=f"{path}: scenario")
+    sc = scenario_from_dict(doc["scenario"], source=f"{path}: scenario", resolved=True)
     recorded = (doc.get("aircraft") or {}).get("sha256")
     if recorded:
         now = file_sha256(aircraft_file(sc.aircraft))

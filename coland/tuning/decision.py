@@ -100,7 +100,8 @@ class OptimisationRun:
             raise DecisionError(f"{self.folder / STATE}: no scenarios recorded (needed to fly "
                                 "the candidates)")
         try:
-            return [scenario_from_dict(d, source=f"{self.folder / STATE}: scenarios[{i}]")
+            return [scenario_from_dict(d, source=f"{self.folder / STATE}: scenarios[{i}]",
+                                       resolved=True)
                     for i, d in enumerate(docs)]
         except ScenarioError as exc:
             raise DecisionError(str(exc)) from None

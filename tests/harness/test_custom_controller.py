@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -90,6 +91,8 @@ def _scenario_file(folder: Path, longitudinal: str, custom: dict | None = None,
                      ("duration_s = 320.0", f"duration_s = {SHORT_S}")):
         assert text.count(old) == 1, f"test setup: {old!r} occurs once in scenario1"
         text = text.replace(old, new)
+    if longitudinal != "fuzzy":  # the fuzzy allocator's table would have no effect: an error
+        text = re.sub(r"\[controller\.fuzzy\]\n(?:[^\n\[]+\n)*", "", text)
     if custom:
         text += "\n[controller.custom]\n" + "".join(f"{k} = {json.dumps(v)}\n"
                                                    for k, v in custom.items())

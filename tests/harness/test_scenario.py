@@ -28,8 +28,16 @@ def _doc(top: str = 'name = "t"\nduration_s = 10.0\n', tables: str = "",
 # (case id, TOML text, dotted field the message must name, what the message must say)
 BAD_FILES = [
     ("unknown-top-key", _doc(top='name = "t"\ncolour = "red"\n'), "colour", "unknown key"),
-    ("unknown-nested-key", _doc(tables="[controller.pid]\nk_hh = 0.1\n"),
+    ("unknown-nested-key", _doc(tables='[controller]\nlongitudinal = "pid"\n'
+                                       "[controller.pid]\nk_hh = 0.1\n"),
      "controller.pid.k_hh", "unknown key"),
+    ("table-of-a-controller-not-flown", _doc(tables="[controller.pid]\nk_h_degpm = 0.1\n"),
+     "controller.pid", "has no effect: longitudinal is 'fuzzy'"),
+    ("graph-in-leader-follower", _doc(tables='[coordination]\nmode = "leader_follower"\n'
+                                             'graph = "ring"\n'),
+     "coordination.graph", "has no effect in mode 'leader_follower'"),
+    ("gain-of-another-law", _doc(tables="[coordination]\nlambda1_ps2 = 2.0\n"),
+     "coordination.lambda1_ps2", "has no effect in mode 'consensus'"),
     ("unknown-agent-key", _doc(agent2='id = "A2"\naltitude_m = 460.0\nalt = 5.0\n'),
      "agents[1].alt", "unknown key"),
     ("string-for-number", _doc(agent2='id = "A2"\naltitude_m = "460"\n'),
@@ -49,8 +57,8 @@ BAD_FILES = [
     ("minus-inf-altitude", _doc(agent2='id = "A2"\naltitude_m = -inf\n'),
      "agents[1].altitude_m", "finite"),
     ("inf-duration", _doc(top='name = "t"\nduration_s = inf\n'), "duration_s", "finite"),
-    ("nan-nested-gain", _doc(tables="[controller.pid]\nk_gamma = nan\n"),
-     "controller.pid.k_gamma", "finite"),
+    ("nan-nested-gain", _doc(tables="[controller.autothrottle]\nkp_per_mps = nan\n"),
+     "controller.autothrottle.kp_per_mps", "finite"),
     ("missing-name", _doc(top="duration_s = 10.0\n"), "name", "required key is missing"),
     ("missing-agent-id", _doc(agent2="altitude_m = 460.0\n"), "agents[1].id",
      "required key is missing"),
@@ -117,7 +125,7 @@ def test_n_ticks_rounds_duration_to_the_nearest_tick():
 @pytest.mark.parametrize("name", shipped_names())
 def test_to_dict_round_trips(name):
     sc = load_scenario(name)
-    assert scenario_from_dict(sc.to_dict()) == sc, "from_dict(to_dict(sc)) == sc"
+    assert scenario_from_dict(sc.to_dict(), resolved=True) == sc, "from_dict(to_dict(sc)) == sc"
 
 
 def test_to_dict_round_trips_non_default_nested_values():
@@ -125,7 +133,7 @@ def test_to_dict_round_trips_non_default_nested_values():
     pid = dataclasses.replace(sc.controller.pid, k_h_degpm=0.3)
     sc = sc.replace(seed=7, controller=dataclasses.replace(sc.controller, pid=pid),
                     agents=sc.agents[:2])
-    back = scenario_from_dict(sc.to_dict())
+    back = scenario_from_dict(sc.to_dict(), resolved=True)
     assert back == sc, "changed gains, seed and agent list survive the round trip"
     assert back.controller.pid.k_h_degpm == 0.3, "nested gain value kept"
 
@@ -226,3 +234,15 @@ def test_replace_rejects_wrong_types(changes):
     sc = load_scenario("scenario1")
     with pytest.raises(ScenarioError):
         sc.replace(**changes)
+
+
+def test_a_request_the_code_would_ignore_is_an_error():
+    from coland.api import apply_overrides
+    from coland.controllers.fuzzy import spec
+
+    sc = load_scenario("scenario1")
+    with pytest.raises(ScenarioError, match="cannot be combined with controller 'pid'"):
+        apply_overrides(sc, controller="pid", params=spec.TUNED)
+    lf = dataclasses.replace(sc.coordination, mode="leader_follower", graph="ring")
+    with pytest.raises(ScenarioError, match="coordination.graph: 'ring' has no effect"):
+        sc.replace(coordination=lf)

@@ -141,11 +141,48 @@ def _named_params(data: dict[str, Any], prefix: str) -> dict[str, Any]:
     return data
 
 
-def scenario_from_dict(data: dict[str, Any], source: str = "<dict>") -> Scenario:
-    """Build and validate a :class:`Scenario` from a TOML-shaped dict; errors name ``source``."""
+#: Keys that a coordination mode does not use: given in a file, they would be ignored.
+_UNUSED_BY_MODE = {
+    "consensus": ("lambda1_ps2", "lambda2_ps"),
+    "leader_follower": ("graph", "adjacency", "k_consensus_ps"),
+    "none": ("leader", "graph", "adjacency", "k_consensus_ps", "lambda1_ps2", "lambda2_ps"),
+}
+_WHY_UNUSED = {"consensus": "consensus (eq. 11) has no λ1, λ2",
+               "leader_follower": "every follower tracks the leader directly (eq. 12)",
+               "none": "no agent coordinates"}
+
+
+def _ignored(data: dict[str, Any]) -> None:
+    """_BuildError for a key of a scenario file that its own choices make meaningless."""
+    coord = data.get("coordination")
+    if isinstance(coord, dict):
+        mode = coord.get("mode", "consensus")
+        for key in _UNUSED_BY_MODE.get(mode, ()):
+            if key in coord:
+                raise _BuildError(f"coordination.{key}", f"has no effect in mode {mode!r} "
+                                  f"({_WHY_UNUSED[mode]}); remove it")
+    ctl = data.get("controller")
+    if isinstance(ctl, dict):
+        flies = ctl.get("longitudinal", "fuzzy")
+        for table in ("pid", "fuzzy"):
+            if table in ctl and flies != table:
+                raise _BuildError(f"controller.{table}", f"has no effect: longitudinal is "
+                                  f"{flies!r}; remove the table or fly {table!r}")
+
+
+def scenario_from_dict(data: dict[str, Any], source: str = "<dict>", *,
+                       resolved: bool = False) -> Scenario:
+    """Build and validate a :class:`Scenario` from a TOML-shaped dict; errors name ``source``.
+
+    A scenario file may not hold keys that its own choices ignore (``graph`` in leader–follower
+    mode, a ``[controller.pid]`` table while the fuzzy allocator flies, …); ``resolved`` dicts
+    (manifests, which list every field of every component) are exempt.
+    """
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: expected a table, got {type(data).__name__}")
     try:
+        if not resolved:
+            _ignored(data)
         return _build(Scenario, data, "")
     except _BuildError as exc:
         raise ScenarioError(f"{source}: {exc}") from None

@@ -188,6 +188,10 @@ class Scenario:
             errors.append(f"log_divisor: {self.log_divisor} does not divide rate_hz "
                           f"{self.rate_hz}")
         errors += self.controller.errors()
+        c = self.coordination
+        if c.mode != "consensus" and (c.graph != "complete" or c.adjacency):
+            errors.append(f"coordination.graph: {c.graph!r} has no effect in mode {c.mode!r} "
+                          "(only consensus uses the graph)")
         if self.agents:
             errors += self.coordination.errors(self.agent_ids)
         return errors
