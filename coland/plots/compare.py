@@ -8,14 +8,12 @@ from matplotlib.lines import Line2D
 
 from coland.plots.style import (  # the package-private helpers
     _RUN_STYLES,
-    PAPER_WIDTH_IN,
     _agents,
-    _figure_legend,
     _fleet_effort,
     _panel,
-    _suptitle,
     agent_colors,
-    plt,
+    layout,
+    new_figure,
 )
 
 
@@ -40,20 +38,21 @@ def compare_figure(runs: list[tuple[str, pd.DataFrame]], title: str = "") -> Fig
                          f"by line style, got {len(runs)}")
     agents = list(dict.fromkeys(a for _, df in runs for a in _agents(df)))
     colors = agent_colors(agents)
-    fig, (ax_h, ax_j) = plt.subplots(1, 2, figsize=(PAPER_WIDTH_IN, 3.4), layout="constrained")
+    fig = new_figure()
+    ax_h, ax_j = (fig.add_axes((0.0, 0.0, 1.0, 1.0)) for _ in range(2))
     run_handles = []
     for k, ((label, df), ls) in enumerate(zip(runs, _RUN_STYLES, strict=False)):
         lw = max(1.8 - 0.3 * k, 0.7)  # later runs thinner: coinciding runs stay visible
         for agent, d in df.groupby("agent", sort=False):
-            ax_h.plot(d["time_s"], d["h_m"], lw=lw, ls=ls, color=colors[str(agent)])
+            ax_h.plot(d["time_s"], d["h_m"], lw=lw, ls=ls,
+                      color=colors[str(agent)], zorder=2 + k)
         t, total = _fleet_effort(df)
-        ax_j.plot(t, total, lw=lw, ls=ls, color="0.15")
+        ax_j.plot(t, total, lw=lw, ls=ls, color="0.15", zorder=2 + k)
         run_handles.append(Line2D([], [], color="0.15", lw=lw, ls=ls, label=label))
     _panel(ax_h, "a", "altitude", "time [s]", "altitude h [m]")
     _panel(ax_j, "b", "fleet control effort", "time [s]",
            r"$\Sigma\,(J_1 + J_2)$ [deg$^2\!\cdot$s]")
     ax_h.set_ylim(bottom=0.0)
     agent_handles = [Line2D([], [], color=colors[a], lw=1.4, label=a) for a in agents]
-    _figure_legend(fig, agent_handles + run_handles)
-    _suptitle(fig, title)
+    layout(fig, [[ax_h, ax_j]], [2.3], title=title, legend=agent_handles + run_handles)
     return fig

@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from coland.controllers.fuzzy import spec
-from coland.plots.style import plt
+from coland.plots.style import FONT_PT, PAPER_WIDTH_IN, _panel, layout, new_figure
 
 _UNITS = {"mps": "m/s", "deg": "deg"}
 _QUANTITIES = {"hdot_dev": r"$\dot h - \dot h_{cmd}$", "gamma_dev": r"$\gamma - \gamma_{cmd}$",
@@ -25,11 +25,26 @@ def fis_axis_label(name: str) -> str:
     return f"{_QUANTITIES.get(base, base.replace('_', ' '))} [{_UNITS[unit]}]"
 
 
+def set_colors(n: int) -> list[tuple[float, float, float, float]]:
+    """One colour per set, in their order NB … PB: blues for the negative sets (darkest at
+    NB), black for ZE, reds for the positive ones (darkest at PB); no colour repeats."""
+    from matplotlib import colormaps
+
+    half = n // 2
+    shades = np.linspace(0.95, 0.45, half) if half else np.array([])
+    blues = [colormaps["Blues"](v) for v in shades]
+    reds = [colormaps["Reds"](v) for v in shades[::-1]]
+    return [*blues, (0.0, 0.0, 0.0, 1.0), *reds] if n % 2 else [*blues, *reds]
+
+
 def membership_figure(s: spec.Sampled, row: int = 0) -> Figure:
     """The sampled Gaussian sets of every variable of one FIS (the paper's Figure 1).
 
-    One panel per variable (input 1, input 2, output), each set drawn over its universe and
-    labelled (NB … PB) at its center.
+    One panel per variable (input 1, input 2, output), each set drawn over its universe at the
+    samples the engine evaluates, and labelled (NB … PB) above its peak, in its colour
+    (:func:`set_colors`); neighbouring sets alternate solid and dashed lines, and where the
+    labels would be closer than their width (the 13 output sets) they alternate between two
+    heights.
 
     Args:
         s: Sampled sets (:func:`spec.sample`) of one FIS.
@@ -45,20 +60,26 @@ def membership_figure(s: spec.Sampled, row: int = 0) -> Figure:
                spec.IN_LABELS),
               ("output", fis.output, s.uo[row], s.mfo[row], s.centerso[row], s.sigmao[row],
                spec.OUT_LABELS)]
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), constrained_layout=True)
-    for ax, (role, name, u, mf, centers, sigma, labels) in zip(axes, panels, strict=True):
+    fig = new_figure(PAPER_WIDTH_IN)
+    axes = [fig.add_axes((0.0, 0.0, 1.0, 1.0)) for _ in panels]
+    width_in = PAPER_WIDTH_IN * 0.86  # about the panel's width
+    for ax, letter, (role, name, u, mf, centers, sigma, labels) in zip(
+            axes, "abc", panels, strict=True):
+        colors = set_colors(len(labels))
+        gap_in = width_in * float(np.min(np.diff(centers))) / float(u[-1] - u[0])
+        longest_in = max(len(x) for x in labels) * 0.6 * FONT_PT / 72.0
+        stagger = gap_in < 1.3 * longest_in
         for k, label in enumerate(labels):
-            line, = ax.plot(u, mf[k], lw=1.3)
+            ax.plot(u, mf[k], lw=1.3, color=colors[k], ls="-" if k % 2 == 0 else "--")
             ha = "left" if k == 0 else "right" if k == len(labels) - 1 else "center"
-            ax.text(centers[k], 1.04, label, ha=ha, va="bottom", color=line.get_color(),
-                    fontsize=8 if len(labels) <= 7 else 6.5)
+            ax.text(centers[k], 1.11 if stagger and k % 2 else 1.03, label, ha=ha,
+                    va="bottom", color=colors[k], fontsize=FONT_PT)
         ax.set_xlim(u[0], u[-1])
-        ax.set_ylim(0.0, 1.18)
-        ax.set_xlabel(fis_axis_label(name))
-        ax.set_ylabel(r"membership $\mu$")
-        ax.set_title(f"{role}: {len(labels)} Gaussian sets, $\\sigma$ = {sigma:.4g}", fontsize=10)
-        ax.grid(True, lw=0.4, alpha=0.6)
-    fig.suptitle(f"{fis.name} FIS: membership functions")
+        ax.set_ylim(0.0, 1.27 if stagger else 1.17)
+        ax.set_yticks([0.0, 0.25, 0.5, 0.75, 1.0])
+        _panel(ax, letter, f"{role}: {len(labels)} Gaussian sets, $\\sigma$ = {sigma:.4g}, "
+               f"{u.size} samples", fis_axis_label(name), r"membership $\mu$ [-]")
+    layout(fig, [[ax] for ax in axes], [1.45] * 3, title=f"{fis.name} FIS: membership functions")
     return fig
 
 
@@ -99,13 +120,23 @@ def surface_figure(fis: spec.FisDef, block: np.ndarray, n: int = 61) -> Figure:
         block: Its 5 parameters (see :func:`control_surface`).
         n: Grid points per input.
     """
+    from matplotlib.ticker import MaxNLocator
+
     x1, x2, z = control_surface(fis, block, n)
     lim = float(np.max(np.abs(z))) or 1.0
-    fig, ax = plt.subplots(figsize=(6.4, 5.2), constrained_layout=True)
+    fig = new_figure(PAPER_WIDTH_IN * 0.7)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+    cax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
     cs = ax.contourf(x1, x2, z, levels=np.linspace(-lim, lim, 25), cmap="RdBu_r")
     ax.contour(x1, x2, z, levels=[0.0], colors="k", linewidths=0.8)
-    fig.colorbar(cs, ax=ax, label=fis_axis_label(fis.output))
-    ax.set_xlabel(fis_axis_label(fis.inputs[0]))
-    ax.set_ylabel(fis_axis_label(fis.inputs[1]))
-    ax.set_title(f"{fis.name} FIS: control surface (black: zero output)")
+    bar = fig.colorbar(cs, cax=cax, ticks=MaxNLocator(9, symmetric=True))
+    bar.set_label(fis_axis_label(fis.output), fontsize=FONT_PT)
+    bar.ax.tick_params(labelsize=FONT_PT)
+    _panel(ax, "", "black line: zero output", fis_axis_label(fis.inputs[0]),
+           fis_axis_label(fis.inputs[1]))
+    ax.grid(False)
+    layout(fig, [[ax]], [3.3], title=f"{fis.name} FIS: control surface", right_em=9.0)
+    p = ax.get_position()
+    w = fig.get_figwidth()
+    cax.set_position((p.x1 + 0.12 / w, p.y0, 0.14 / w, p.height))
     return fig

@@ -81,9 +81,9 @@ def test_run_writes_three_pngs_of_paper_width(runs):
 
 
 @pytest.mark.parametrize(("make", "n_axes", "letters"), [
-    (lambda df, sc: plots.states_figure(df), 6, "abcdef"),
+    (lambda df, sc: plots.states_figure(df), 8, "abcdefgh"),  # + h - h_cons, h - h_ref
     (lambda df, sc: plots.actuators_figure(df), 4, "abcd"),
-    (lambda df, sc: plots.trajectory_figure(df, sc.obstacle), 2, "ab"),
+    (lambda df, sc: plots.trajectory_figure(df, sc.obstacle), 3, "abc"),  # + touchdown vs t
     (lambda df, sc: plots_compare.compare_figure([("one", df), ("two", df)]), 2, "ab"),
 ], ids=["states", "actuators", "trajectory", "compare"])
 def test_figure_axes_panel_letters_and_unit_labels(runs, make, n_axes, letters):
@@ -129,7 +129,9 @@ def test_trajectory_draws_the_obstacle_and_its_margin(runs):
     ob = sc.obstacle
     fig = plots.trajectory_figure(df, ob)
     try:
-        for ax in fig.axes:
+        x_h = [ax for ax in fig.axes if ax.get_xlabel().endswith("x [km]")]
+        assert len(x_h) == 2, "the whole run and the close-up are x-h panels"
+        for ax in x_h:  # (c) is the touchdown against time
             rects = [(p.get_x(), p.get_width(), p.get_height()) for p in ax.patches]
             assert ((ob.x_m - ob.length_m / 2) / 1000, ob.length_m / 1000, ob.top_m) in [
                 pytest.approx(r) for r in rects], f"obstacle [km, m] in {ax.get_title()!r}"

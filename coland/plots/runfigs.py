@@ -1,0 +1,118 @@
+"""A run's figure files (``figures/`` of a run folder): which figures, and in which process.
+
+:func:`write_run_figures` draws ``states.png``, ``actuators.png`` and ``trajectory.png`` from
+the telemetry table. On a machine with two or more cores it draws ``states.png`` (the largest)
+in a forked child process while this process draws the other two, so the figures cost about
+half their CPU time in wall time. The child inherits the table and the imported modules
+(nothing is pickled or imported again) and leaves by ``os._exit``; an exception in it comes
+back through a pipe and is raised here, as if the figure had been drawn here. Where ``fork``
+is not the platform's (Windows, macOS) or inside a worker process (a process pool or a Dask
+worker already uses the cores), every figure is drawn here, one after the other.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import pickle
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+
+from coland.harness.scenario import Obstacle
+from coland.plots.flight import actuators_figure, states_figure, trajectory_figure
+from coland.plots.style import save_figure
+
+FIGURES = ("states.png", "actuators.png", "trajectory.png")
+"""The files of a run's ``figures/`` folder, in this order."""
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def parallel_default() -> bool:
+    """Whether :func:`write_run_figures` forks by default here: Linux, two or more cores, and
+    not inside a worker process of a pool (whose parent already keeps the cores busy)."""
+    return (sys.platform.startswith("linux") and hasattr(os, "fork") and _cores() >= 2
+            and multiprocessing.parent_process() is None)
+
+
+def write_run_figures(df: pd.DataFrame, obstacle: Obstacle | None, title: str, folder: Path,
+                      dpi: int = 150, parallel: bool | None = None) -> list[Path]:
+    """Draw the run's figures into ``folder`` (PNG); return their paths in :data:`FIGURES`
+    order. Existing files are replaced.
+
+    Args:
+        df: The run's telemetry table.
+        obstacle: The scenario's obstacle (trajectory figure), if any.
+        title: Figure title (one line: the scenario's description or name).
+        folder: Existing folder to write into.
+        dpi: Resolution of the PNG files.
+        parallel: Draw ``states.png`` in a forked process (default: :func:`parallel_default`).
+
+    Raises:
+        OSError: A file cannot be written (from whichever process drew it).
+    """
+    draw: dict[str, Callable[[], object]] = {
+        "states.png": lambda: states_figure(df, title=title),
+        "actuators.png": lambda: actuators_figure(df, title=title),
+        "trajectory.png": lambda: trajectory_figure(df, obstacle, title=title),
+    }
+    paths = [folder / name for name in FIGURES]
+
+    def save(name: str) -> None:
+        save_figure(draw[name](), folder / name, dpi=dpi)
+
+    if not (parallel_default() if parallel is None else parallel):
+        for name in FIGURES:  # one open figure at a time
+            save(name)
+        return paths
+    join = _fork(lambda: save("states.png"))
+    try:
+        for name in FIGURES[1:]:
+            save(name)
+    finally:
+        join()
+    return paths
+
+
+def _fork(job: Callable[[], None]) -> Callable[[], None]:
+    """Run ``job`` in a forked child; return a function that waits for it and raises the
+    child's exception (the exception itself if it pickles, else a RuntimeError naming it)."""
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns
+        code = 0
+        try:
+            os.close(r)
+            job()
+        except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent
+            code = 1
+            try:
+                blob = pickle.dumps(exc)
+            except Exception:  # noqa: BLE001
+                blob = pickle.dumps(RuntimeError(f"{type(exc).__name__}: {exc}"))
+            try:
+                os.write(w, blob)
+            except OSError:
+                pass
+        finally:
+            os._exit(code)
+    os.close(w)
+
+    def join() -> None:
+        with os.fdopen(r, "rb") as f:
+            blob = f.read()
+        _, status = os.waitpid(pid, 0)
+        if blob:
+            raise pickle.loads(blob)  # noqa: S301 - our own child's exception
+        if os.WIFSIGNALED(status) or os.waitstatus_to_exitcode(status) != 0:
+            raise RuntimeError(f"the process drawing a figure ended with status {status}")
+
+    return join
