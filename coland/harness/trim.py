@@ -166,8 +166,8 @@ def explain_trim_error(exc: TrimError, agents: Sequence[Any]) -> str:
         k = culprits[0]
         fix = f"with {_label(k)} {_PAPER_IC[k]:g} {_UNITS[k]} it trims"
     else:
-        fix = ("no single one of them at the paper's value (460 m, 46 m/s, -3 deg, ground "
-               "at 0 m) makes it trim")
+        fix = ("no single one of them set to the paper's 460 m, 46 m/s, -3 deg or ground at "
+               "0 m makes it trim")
     return f"{path}: JSBSim finds no trim (steady glide) at {shown} ({fix}): {exc.reason}"
 
 

@@ -137,6 +137,27 @@ def test_trim_failure_prints_nothing_and_keeps_jsbsims_words(capfd):
     assert jsbsim.get_logger() is before, "JSBSim's logger is restored after the trim"
 
 
+def test_trim_error_names_the_field_alone_or_all_and_the_schedule_height():
+    from types import SimpleNamespace as Agent
+
+    from coland.harness.trim import explain_trim_error
+
+    fleet = [Agent(altitude_m=560.0, speed_mps=46.0, gamma_deg=-3.0),
+             Agent(altitude_m=0.1, speed_mps=5.0, gamma_deg=-3.0)]
+    with pytest.raises(TrimError) as err:
+        trim_point("aerosonde_tvc", 0.1, 5.0, -3.0)
+    msg = explain_trim_error(err.value, fleet)
+    assert msg.startswith("agents[1].altitude_m, speed_mps: "), (
+        f"neither value alone at the paper's makes it trim: both are named: {msg!r}")
+    climber = [Agent(altitude_m=560.0, speed_mps=30.0, gamma_deg=-3.0)]
+    with pytest.raises(TrimError) as err:  # the trim schedule's lowest point
+        trim_point("aerosonde_tvc", 2.0, 30.0, -3.0)
+    msg = explain_trim_error(err.value, climber)
+    assert msg.startswith("agents[0].speed_mps: ") and "h 2 m" in msg and "schedule" in msg, (
+        f"a schedule height names the speed and says which height: {msg!r}")
+    assert explain_trim_error(err.value, fleet) == str(err.value), "no such agent: as it was"
+
+
 @pytest.mark.parametrize(("args", "mentions"), [
     (["--speed", "5"], ["--speed 5", "trim"]),
     (["--altitude", "0.1"], ["--altitude 0.1", "trim"]),
