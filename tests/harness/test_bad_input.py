@@ -304,6 +304,33 @@ def test_partial_being_written_is_not_called_a_leftover(tmp_path, monkeypatch):
         f"a run in progress is not a leftover to remove: {line!r}")
 
 
+def test_run_folder_checks_lock_and_messages(tmp_path):
+    from coland.records.rundir import (
+        check_run_folder,
+        creatable_message,
+        partial_in_use,
+        taken_message,
+    )
+
+    final = tmp_path / "r"
+    assert taken_message(final) is None and creatable_message(final) is None, "free name"
+    with RunDir(final) as rd:
+        assert partial_in_use(rd.path), "a run holds its partial folder's lock while writing"
+        with pytest.raises(FileExistsError, match="being written"):
+            check_run_folder(final)
+        (rd.path / "manifest.json").write_text("{}\n")
+    assert not partial_in_use(final), "released after the rename"
+    with pytest.raises(FileExistsError, match="run folder already exists"):
+        check_run_folder(final)  # the finished run
+    (tmp_path / "d").mkdir()
+    assert "not a coland run" in taken_message(tmp_path / "d"), "any other folder"
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(OSError, match=r"f is a file, not a folder"):
+        check_run_folder(tmp_path / "f" / "deeper" / "r")
+    assert "is a file" in taken_message(tmp_path / "f")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d", "f", "r"], "checks create nothing"
+
+
 def test_existing_run_folder_is_still_named_as_such(tmp_path, good_run, monkeypatch):
     _no_flight(monkeypatch)
     _bad_input(_invoke("run", "scenario1", "--out", good_run), str(good_run), "already exists")
