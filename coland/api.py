@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,7 @@ from coland.controllers.base import Controller
 from coland.controllers.fuzzy.config import params_from_vector
 from coland.harness.scenario import Scenario, ScenarioError, load_scenario
 from coland.harness.scenario.schema import BUILTIN_LONGITUDINAL
-from coland.harness.simulator import Fleet, Outcome, Simulator
+from coland.harness.simulator import Fleet, Outcome, Simulator, StepResult
 from coland.harness.stack import load_controller
 from coland.records.manifest import build_manifest, read_manifest, scenario_of_manifest
 from coland.records.rundir import RunDir, default_run_dir, partial_path, write_json
@@ -160,7 +161,8 @@ def apply_overrides(scenario: Scenario, *, controller: str | None = None,
 
 def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | None = None,
              duration_s: float | None = None, rate_hz: int | None = None,
-             params: np.ndarray | None = None, fleet: Fleet | None = None) -> Flight:
+             params: np.ndarray | None = None, fleet: Fleet | None = None,
+             progress: Callable[[StepResult], None] | None = None) -> Flight:
     """Fly ``scenario`` and return the :class:`Flight` (nothing is written).
 
     Args:
@@ -170,6 +172,8 @@ def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | 
         duration_s, rate_hz: Overrides of the scenario's fields.
         params: Fuzzy decision vector (10 values, ``controllers.fuzzy.spec`` order) to fly.
         fleet: FDMs to reuse; used only when they fit (same aircraft, agent count, time step).
+        progress: Called with every :class:`StepResult` (one per controller period), e.g. to
+            show simulated time and the agents still flying; it must not change anything.
 
     Raises:
         ScenarioError: invalid scenario, override or controller (the message names the field).
@@ -186,7 +190,14 @@ def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | 
                                        f"{_where(scenario, sc)}: controller")
     sim = Simulator(sc, fleet=fleet, longitudinal=longitudinal)
     t0 = time.perf_counter()
-    outcome = sim.run()
+    if progress is None:
+        outcome = sim.run()
+    else:
+        res = sim.reset()
+        while not res.done:
+            res = sim.step()
+            progress(res)
+        outcome = sim.outcome()
     wall = time.perf_counter() - t0
     df = sim.telemetry()
     return Flight(scenario=sc, telemetry=df, metrics=metrics_for(df, sc), outcome=outcome,
@@ -245,7 +256,8 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
                  runs_root: str | Path = DEFAULT_RUNS_ROOT, write: bool = True,
                  controller: str | Controller | None = None, duration_s: float | None = None,
                  rate_hz: int | None = None, params: np.ndarray | None = None,
-                 fleet: Fleet | None = None, figures: bool = True) -> RunResult:
+                 fleet: Fleet | None = None, figures: bool = True,
+                 progress: Callable[[StepResult], None] | None = None) -> RunResult:
     """:func:`simulate`, then (unless ``write`` is False) :func:`write_run`.
 
     Raises:
@@ -255,7 +267,7 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
     if write and out is not None and (Path(out).exists() or partial_path(Path(out)).exists()):
         raise FileExistsError(f"{out}: run folder already exists (choose another --out)")
     flight = simulate(scenario, controller=controller, duration_s=duration_s, rate_hz=rate_hz,
-                      params=params, fleet=fleet)
+                      params=params, fleet=fleet, progress=progress)
     run_dir = write_run(flight, out, runs_root=runs_root, figures=figures) if write else None
     return RunResult(scenario=flight.scenario, telemetry=flight.telemetry,
                      metrics=flight.metrics, manifest=flight.manifest, run_dir=run_dir,
