@@ -8,12 +8,16 @@ no-figures = ``coland run SCENARIO --out F --no-figures``
 replay     = ``coland replay F`` (read the CSV, metrics, figures into F/replay)
 plot       = ``coland plot F`` (read the CSV, redraw F/figures)
 
-The commands are repeated ``--repeat`` times, interleaved (one of each per round, so a change
-in the machine's load touches them all alike); medians are printed with the CPU time (user +
-system, of the process and its children: on a loaded machine the CPU time is the steadier
-number) and the ratio of each median wall time to the flight's. Goal: ratio <= 1.5.
+A 5 s ``coland run`` warms the caches first. The commands are repeated ``--repeat`` times,
+interleaved (one of each per round, so a change in the machine's load touches them all alike);
+medians are printed with the CPU time (user + system, of the process and its children: on a
+loaded machine the CPU time is the steadier number) and the ratio of each median wall time to
+the flight's. Goal: ratio <= 1.5.
 
     python bench/bench_run.py [--scenario scenario1] [--repeat 3] [--keep DIR]
+
+To compare two versions of coland side by side, point ``PYTHONPATH`` at a checkout's root (it
+comes before the editable install): ``PYTHONPATH=/tmp/old python bench/bench_run.py``.
 """
 
 from __future__ import annotations
@@ -65,6 +69,8 @@ def main() -> None:
     root = Path(tempfile.mkdtemp(prefix="bench_run_")) if args.keep is None else args.keep
     root.mkdir(parents=True, exist_ok=True)
     flight_alone(args.scenario)  # warm-up: compile, load, trim
+    warm = root / "warm-up"  # and the same in a fresh process (numba cache, file cache)
+    command(["run", args.scenario, "--duration", "5", "--out", str(warm)])
     names = ("flight", "run", "no-figures", "replay", "plot")
     times: dict[str, list[tuple[float, float]]] = {n: [] for n in names}
     try:
