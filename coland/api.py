@@ -32,12 +32,14 @@ import pandas as pd
 from coland.analysis.metrics import Metrics, compute_metrics
 from coland.controllers.base import Controller
 from coland.controllers.fuzzy.config import params_from_vector
+from coland.harness.fdm import AircraftNotFoundError, aircraft_file
 from coland.harness.scenario import Scenario, ScenarioError, load_scenario
 from coland.harness.scenario.schema import BUILTIN_LONGITUDINAL
 from coland.harness.simulator import Fleet, Outcome, Simulator, StepResult
 from coland.harness.stack import load_controller
+from coland.harness.trim import TrimError, explain_trim_error
 from coland.records.manifest import build_manifest, read_manifest, scenario_of_manifest
-from coland.records.rundir import RunDir, default_run_dir, partial_path, write_json
+from coland.records.rundir import RunDir, check_run_folder, default_run_dir, write_json
 from coland.records.telemetry_csv import write_csv
 
 DEFAULT_RUNS_ROOT = Path("runs")
@@ -184,25 +186,37 @@ def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | 
         _check_refly(scenario)
     sc = apply_overrides(sc, controller=controller if isinstance(controller, str) else None,
                          duration_s=duration_s, rate_hz=rate_hz, params=params)
+    try:
+        aircraft_file(sc.aircraft)
+    except AircraftNotFoundError as exc:
+        raise ScenarioError(f"{_where(scenario, sc)}: aircraft: {exc}") from None
     longitudinal = instance
     if instance is None and sc.controller.is_custom:  # build it here: errors name the file
         longitudinal = load_controller(sc.controller.longitudinal, sc.controller.custom,
                                        f"{_where(scenario, sc)}: controller")
-    sim = Simulator(sc, fleet=fleet, longitudinal=longitudinal)
-    t0 = time.perf_counter()
-    if progress is None:
-        outcome = sim.run()
-    else:
-        res = sim.reset()
-        while not res.done:
-            res = sim.step()
-            progress(res)
-        outcome = sim.outcome()
+    try:
+        sim = Simulator(sc, fleet=fleet, longitudinal=longitudinal)
+        t0 = time.perf_counter()
+        outcome = _fly(sim, progress)
+    except TrimError as exc:  # an untrimmable start: name the file and the agent's field
+        raise ScenarioError(f"{_where(scenario, sc)}: {explain_trim_error(exc, sc.agents)}"
+                            ) from None
     wall = time.perf_counter() - t0
+
     df = sim.telemetry()
     return Flight(scenario=sc, telemetry=df, metrics=metrics_for(df, sc), outcome=outcome,
                   wall_time_s=wall, source=source if instance is None else "python controller",
                   controller_instance="" if instance is None else _class_name(instance))
+
+
+def _fly(sim: Simulator, progress: Callable[[StepResult], None] | None) -> Outcome:
+    if progress is None:
+        return sim.run()
+    res = sim.reset()
+    while not res.done:
+        res = sim.step()
+        progress(res)
+    return sim.outcome()
 
 
 def _where(scenario: Scenario | str | Path, sc: Scenario) -> str:
@@ -237,12 +251,13 @@ def write_run(flight: Flight, out: str | Path | None = None, *,
     atomically; return its path.
 
     Raises:
-        FileExistsError: ``out`` (or its ``.partial``) exists.
+        FileExistsError: ``out`` (or its ``.partial``) exists (the message says which, and how
+            to clear an interrupted run's leftover).
+        OSError: ``out`` cannot be created (one-line message).
     """
     sc = flight.scenario
     final = Path(out) if out is not None else default_run_dir(Path(runs_root), sc.name)
-    if final.exists() or partial_path(final).exists():
-        raise FileExistsError(f"{final}: run folder already exists (choose another --out)")
+    check_run_folder(final)
     with RunDir(final) as rd:
         write_csv(flight.telemetry, rd.path / "telemetry.csv")
         write_json(flight.metrics, rd.path / "metrics.json")
@@ -264,8 +279,8 @@ def run_scenario(scenario: Scenario | str | Path, *, out: str | Path | None = No
         ScenarioError: invalid scenario or override (the message names file and field).
         FileExistsError: the run folder exists (checked before flying).
     """
-    if write and out is not None and (Path(out).exists() or partial_path(Path(out)).exists()):
-        raise FileExistsError(f"{out}: run folder already exists (choose another --out)")
+    if write and out is not None:
+        check_run_folder(Path(out))  # before flying: a long flight must not end in an error
     flight = simulate(scenario, controller=controller, duration_s=duration_s, rate_hz=rate_hz,
                       params=params, fleet=fleet, progress=progress)
     run_dir = write_run(flight, out, runs_root=runs_root, figures=figures) if write else None

@@ -3,7 +3,10 @@ folders and the run summary."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -35,8 +38,9 @@ def _fmt(v: Any, spec: str) -> str:
     return format(v, spec)
 
 
-def format_summary(metrics: dict[str, Any]) -> str:
-    """A short per-agent table of a run's metrics, then the fleet line."""
+def format_summary(metrics: dict[str, Any], table2: str | None = None) -> str:
+    """A short per-agent table of a run's metrics, the fleet line, the scenario's headline
+    (obstacle clearance, consensus error, separation, Table 2) and the run's verdict."""
     cols = [("termination", "termination", "s", 16), ("touchdown_time_s", "t_td [s]", ".2f", 9),
             ("touchdown_x_m", "x_td [m]", ".1f", 9),
             ("touchdown_sink_rate_mps", "sink [m/s]", ".2f", 10),
@@ -52,7 +56,57 @@ def format_summary(metrics: dict[str, Any]) -> str:
                  f"{_fmt(f['min_separation_m'], '.1f')} m, J1 total "
                  f"{_fmt(f['J1_total'], '.2f')}, J2 total {_fmt(f['J2_total'], '.2f')}, "
                  f"separation events {len(f['separation_events'])}")
+    head = []
+    if f.get("min_obstacle_clearance_m") is not None:
+        head.append(f"obstacle clearance {f['min_obstacle_clearance_m']:.1f} m")
+    if f.get("consensus_error_rms_m") is not None:
+        head.append(f"consensus error (RMS) {f['consensus_error_rms_m']:.2f} m")
+    if f.get("min_separation_m") is not None:
+        head.append(f"min separation {f['min_separation_m']:.1f} m")
+    if table2 is not None:
+        head.append(f"Table 2 {table2}")
+    if head:
+        lines.append("headline: " + ", ".join(head))
+    v = f.get("verdict")
+    if v is not None:
+        lines.append("verdict: passed" if v["passed"] else
+                     "verdict: FAILED — " + "; ".join(v["failures"]))
     return "\n".join(lines)
+
+
+class _Bar:
+    """tqdm's bar over simulated time, updated from the simulator's steps."""
+
+    def __init__(self) -> None:
+        self._bar: Any = None
+
+    def __call__(self, res: Any) -> None:
+        from tqdm import tqdm
+
+        if self._bar is None:
+            self._bar = tqdm(total=None, leave=False, dynamic_ncols=True, mininterval=0.25,
+                             file=sys.stderr, bar_format="{desc} [{elapsed}]")
+        flying = sum(s == "flying" for s in res.status)
+        self._bar.set_description_str(f"simulated {res.time_s:.0f} s, {flying} of "
+                                      f"{len(res.status)} agents flying", refresh=False)
+        self._bar.update(0)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+@contextlib.contextmanager
+def progress_bar(wanted: bool | None) -> Iterator[Any]:
+    """A progress callback for ``simulate`` (None when no bar is wanted): shown on a terminal,
+    or when asked with --progress; never written into a non-terminal's log unless asked."""
+    show = sys.stderr.isatty() if wanted is None else wanted
+    bar = _Bar() if show else None
+    try:
+        yield bar
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def out_folder(folder: Path, label: str = "") -> None:

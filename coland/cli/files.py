@@ -44,7 +44,8 @@ def _load_run(csv: Path, manifest: Path) -> tuple[Any, Any]:
     if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict):
         raise Fail(f"{manifest}: expected an object with a 'scenario' object, found none")
     try:
-        sc = scenario_from_dict(doc["scenario"], source=f"{manifest}: scenario")
+        sc = scenario_from_dict(doc["scenario"], source=f"{manifest}: scenario",
+                                resolved=True)
         df = read_telemetry(csv)
     except (ScenarioError, TelemetryError) as exc:
         raise Fail(str(exc)) from None

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
 
-from coland.cli.common import Fail, finite, format_summary, out_file
+from coland.cli.common import Fail, finite, format_summary, out_file, progress_bar
 from coland.cli.files import _compare_telemetry, _write_compare_plot
 from coland.harness.scenario import ScenarioError
 
@@ -26,15 +27,25 @@ from coland.harness.scenario import ScenarioError
 @click.option("--rate", "rate_hz", type=int, default=None,
               help="Base simulation rate [Hz] (overrides the scenario).")
 @click.option("--no-figures", is_flag=True, help="Do not draw figures into the run folder.")
+@click.option("--check", is_flag=True,
+              help="Exit 1 when the run's verdict fails (a crash, a strike, an obstacle hit or "
+                   "passed below its margin, a loss of separation, an agent still flying at the "
+                   "time limit); 0 when it passes.")
+@click.option("--progress/--no-progress", default=None,
+              help="Show simulated time and the agents still flying (default: only when stderr "
+                   "is a terminal).")
 def run_cmd(scenario: str, out: Path | None, controller: str | None, params_file: Path | None,
-            duration_s: float | None, rate_hz: int | None, no_figures: bool) -> None:
-    """Fly SCENARIO (a .toml file, or a shipped name: scenario1, scenario2).
+            duration_s: float | None, rate_hz: int | None, no_figures: bool, check: bool,
+            progress: bool | None) -> None:
+    """Fly SCENARIO: a .toml file, a shipped name (scenario1, scenario2; scenario1.v1 for a
+    version) or a run's manifest.json (re-flies that run exactly).
 
     Writes telemetry.csv, manifest.json, metrics.json and figures/ into the run folder, prints
-    the folder and a summary table.
+    the folder, a summary table and the run's headline and verdict. Exit codes: 0 done (with
+    --check: and the verdict passed), 1 the verdict failed (--check only), 2 bad input, 130
+    interrupted.
     """
     from coland.api import DEFAULT_RUNS_ROOT, run_scenario
-    from coland.harness.trim import TrimError
     from coland.records.params import ParamsError, load_params
     from coland.records.rundir import write_error_message
 
@@ -42,12 +53,12 @@ def run_cmd(scenario: str, out: Path | None, controller: str | None, params_file
     try:
         params = load_params(params_file)[0] if params_file is not None else None
         _check_out(out)  # before the flight: a long flight must not end in "cannot write"
-        result = run_scenario(scenario, out=out, controller=controller, duration_s=duration_s,
-                              rate_hz=rate_hz, params=params, figures=not no_figures)
+        with progress_bar(progress) as bar:
+            result = run_scenario(scenario, out=out, controller=controller,
+                                  duration_s=duration_s, rate_hz=rate_hz, params=params,
+                                  figures=not no_figures, progress=bar)
     except (ScenarioError, ParamsError) as exc:
         raise Fail(str(exc)) from None
-    except TrimError as exc:
-        raise Fail(_trim_message(scenario, exc)) from None
     except OSError as exc:  # the run folder could not be written (RunDir removed the partial)
         target = out if out is not None else DEFAULT_RUNS_ROOT
         if exc.errno is None:  # the run-folder checks' own one-line message (taken meanwhile)
@@ -56,7 +67,17 @@ def run_cmd(scenario: str, out: Path | None, controller: str | None, params_file
             raise Fail(f"{label}{write_error_message(target, exc)}") from None
         raise Fail(f"{exc.filename or scenario}: {exc.strerror or exc}") from None
     click.echo(f"run folder: {result.run_dir}")
-    click.echo(format_summary(result.metrics))
+    click.echo(format_summary(result.metrics, table2=_table2(result)))
+    if check and not result.metrics["fleet"]["verdict"]["passed"]:
+        sys.exit(1)
+
+
+def _table2(result: object) -> str:
+    """The run judged by Table 2 as the optimiser judges an evaluation."""
+    from coland.analysis.requirements import assess
+
+    a = assess([(result.scenario.name, result.telemetry, result.metrics)])  # type: ignore
+    return "ok" if a.feasible else a.reason
 
 
 def _check_out(out: Path | None) -> None:
@@ -73,23 +94,6 @@ def _check_out(out: Path | None) -> None:
         check_run_folder(out)
     except OSError as exc:
         raise Fail(f"--out {exc}") from None
-
-
-def _trim_message(scenario: str, exc: Exception) -> str:
-    """A failed trim as one line naming the scenario's file and the agent's field."""
-    from coland.api import resolve
-    from coland.harness.scenario import resolve_shipped
-    from coland.harness.trim import explain_trim_error
-
-    try:
-        sc, _ = resolve(scenario)
-    except (ScenarioError, OSError, ValueError):
-        return f"{scenario}: {exc}"
-    if str(scenario).endswith(".json"):
-        where = f"{scenario}: scenario"
-    else:
-        where = resolve_shipped(str(scenario)) or str(scenario)
-    return f"{where}: {explain_trim_error(exc, sc.agents)}"  # type: ignore[arg-type]
 
 
 @click.command("compare")
@@ -117,19 +121,21 @@ def compare_cmd(runs: tuple[Path, ...], markdown: bool, plot_path: Path | None) 
 
 @click.command("trim")
 @click.option("--altitude", "altitudes", type=float, multiple=True, callback=finite,
-              help="Height above the ground [m]; repeat for several (default 460 510 560).")
+              help="Height above the ground [m]; several may follow it (--altitude 460 510 "
+                   "560) or it may be repeated (default 460 510 560).")
+@click.argument("more_altitudes", nargs=-1, type=float, callback=finite, metavar="[ALTITUDE]...")
 @click.option("--speed", "speed_mps", type=float, default=46.0, show_default=True,
               callback=finite, help="True airspeed [m/s].")
 @click.option("--gamma", "gamma_deg", type=float, default=-3.0, show_default=True,
               callback=finite, help="Flight-path angle [deg].")
 @click.option("--aircraft", default="aerosonde_tvc", show_default=True, help="Aircraft name.")
-def trim_cmd(altitudes: tuple[float, ...], speed_mps: float, gamma_deg: float,
-             aircraft: str) -> None:
+def trim_cmd(altitudes: tuple[float, ...], more_altitudes: tuple[float, ...], speed_mps: float,
+             gamma_deg: float, aircraft: str) -> None:
     """Print JSBSim's trim (alpha, theta, elevator, throttle, thrust) at each altitude."""
     from coland.harness.fdm import AircraftNotFoundError
     from coland.harness.trim import TrimError, trim_table
 
-    alts = list(altitudes) or [460.0, 510.0, 560.0]
+    alts = [*altitudes, *more_altitudes] or [460.0, 510.0, 560.0]
     for h in alts:
         if h <= 0:
             raise Fail(f"--altitude: must be > 0 (got {h})")

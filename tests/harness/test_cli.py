@@ -134,7 +134,11 @@ def test_good_run_writes_complete_folder_and_summary(tmp_path: Path):
     rows = {ln.split()[0]: ln.split() for ln in lines[2:] if ln.split()[0] in ("A1", "A2", "A3")}
     assert sorted(rows) == ["A1", "A2", "A3"], "summary has a row per agent"
     assert all(r[1] == "time_limit" for r in rows.values()), "a 5 s run ends at the time limit"
-    assert lines[-1].startswith("fleet: landed_all no"), "fleet line, nobody landed in 5 s"
+    fleet = [ln for ln in lines if ln.startswith("fleet: ")]
+    assert fleet and fleet[0].startswith("fleet: landed_all no"), "fleet line, nobody landed"
+    assert any(ln.startswith("headline: ") and "Table 2" in ln for ln in lines), "the headline"
+    assert lines[-1].startswith("verdict: FAILED — A1: did not land (time_limit)"), (
+        "the verdict, last: a 5 s flight lands nobody")
     files = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
     assert files == ["figures", "figures/actuators.png", "figures/states.png",
                      "figures/trajectory.png", "manifest.json", "metrics.json",
@@ -240,3 +244,10 @@ def test_ctrl_c_exits_130(monkeypatch, capsys):
         cli.entry()
     assert info.value.code == 130, "Ctrl-C exits 130"
     assert "coland: interrupted" in capsys.readouterr().err, "and says so"
+
+
+def test_trim_takes_several_altitudes_after_one_option(tmp_path: Path):
+    res = _coland("trim", "--altitude", "460", "510", "560", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    heights = [ln.split()[0] for ln in res.stdout.splitlines()[2:]]
+    assert heights == ["460.0", "510.0", "560.0"], "one row per altitude, in order"

@@ -44,7 +44,8 @@ def full_scenario1():
 
 @pytest.mark.parametrize("controller", ["pid", "fuzzy"])
 def test_sixty_second_glide_holds_gamma_and_speed(controller):
-    sc = load_scenario("scenario1").replace(duration_s=60.0, coordination=CoordinationConfig(mode="none"))
+    sc = load_scenario("scenario1").replace(duration_s=60.0,
+                                            coordination=CoordinationConfig(mode="none"))
     sc = sc.replace(controller=dataclasses.replace(sc.controller, longitudinal=controller))
     out, df = _fly(sc)
     assert out.termination == ["time_limit"] * 3, "60 s from 460-560 m: nobody lands"
@@ -96,7 +97,8 @@ def test_scenario1_without_coordination_lands_each_agent_after_its_glide_and_fla
 
 def test_agent_flies_the_same_alone_or_with_others():
     # without coordination: this checks that the FDM instances do not interact
-    sc = load_scenario("scenario1").replace(duration_s=20.0, coordination=CoordinationConfig(mode="none"))
+    sc = load_scenario("scenario1").replace(duration_s=20.0,
+                                            coordination=CoordinationConfig(mode="none"))
     alone = sc.replace(agents=(sc.agents[2],))
     _, df3 = _fly(sc)
     _, df1 = _fly(alone)

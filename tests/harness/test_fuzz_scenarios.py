@@ -17,7 +17,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import pytest
 from click.testing import CliRunner
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
@@ -28,9 +27,6 @@ from coland.harness.scenario import ScenarioError, load_scenario, read_source
 COLAND = Path(sys.executable).parent / "coland"
 SOURCES = {name: read_source(name)[0] for name in ("scenario1", "scenario2")}
 RUN_FILES = ("manifest.json", "metrics.json", "telemetry.csv")
-# One-line errors that name the scenario but not its file (the message is built in
-# coland/harness/simulator.py, Fleet.for_scenario; see test_unknown_aircraft_names_the_file).
-NAMES_NO_FILE = ("aircraft: unknown aircraft",)
 
 _KEY_LINE = re.compile(r"^(?P<key>[A-Za-z_][\w-]*)\s*=\s*(?P<value>.*?)\s*(?P<comment>#.*)?$")
 _HEADER = re.compile(r"^\[\[?[\w.]+\]\]?\s*$")
@@ -133,8 +129,7 @@ def _check_outcome(folder: Path, scenario: Path, out: Path, code: int, stdout: s
     lines = [ln for ln in stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, f"exactly one line on stderr: {lines}"
     assert lines[0].startswith("coland: error: "), f"coland's error line: {lines[0]!r}"
-    assert str(scenario) in lines[0] or any(s in lines[0] for s in NAMES_NO_FILE), (
-        f"the line names the file: {lines[0]!r}")
+    assert str(scenario) in lines[0], f"the line names the file: {lines[0]!r}"
     assert not out.exists(), f"no run folder after bad input: {out}"
     return "bad input"
 
@@ -179,8 +174,6 @@ def test_mutated_scenario_through_the_installed_command(data: bytes):
             assert res.stdout == "", f"nothing on stdout (no JSBSim chatter): {res.stdout!r}"
 
 
-@pytest.mark.xfail(strict=True, reason="Fleet.for_scenario (coland/harness/simulator.py) names "
-                   "the scenario, not its file, for an unknown aircraft")
 def test_unknown_aircraft_names_the_file(tmp_path):
     scenario = tmp_path / "mutant.toml"
     scenario.write_text(SOURCES["scenario1"].replace('aircraft = "aerosonde_tvc"',

@@ -89,7 +89,8 @@ def test_run_writes_three_pngs_of_paper_width(runs):
 def test_figure_axes_panel_letters_and_unit_labels(runs, make, n_axes, letters):
     run = runs["scenario2"]
     df = read_telemetry(run / "telemetry.csv")
-    sc = scenario_from_dict(json.loads((run / "manifest.json").read_text())["scenario"])
+    sc = scenario_from_dict(json.loads((run / "manifest.json").read_text())["scenario"],
+                            resolved=True)
     fig = make(df, sc)
     try:
         assert len(fig.axes) == n_axes, f"{n_axes} panels (got {len(fig.axes)})"
@@ -125,7 +126,8 @@ def test_agent_colour_is_the_same_in_every_figure(runs):
 def test_trajectory_draws_the_obstacle_and_its_margin(runs):
     run = runs["scenario2"]
     df = read_telemetry(run / "telemetry.csv")
-    sc = scenario_from_dict(json.loads((run / "manifest.json").read_text())["scenario"])
+    sc = scenario_from_dict(json.loads((run / "manifest.json").read_text())["scenario"],
+                            resolved=True)
     ob = sc.obstacle
     fig = plots.trajectory_figure(df, ob)
     try:

@@ -58,3 +58,21 @@ def test_three_on_one_lane_fail_for_their_separation():
 @pytest.mark.parametrize("name", ["scenario1", "scenario2"])
 def test_the_shipped_scenarios_pass(shipped_flights, name):
     assert shipped_flights[name].metrics["fleet"]["verdict"] == {"passed": True, "failures": []}
+
+
+def test_run_check_makes_the_exit_code_follow_the_verdict(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    coland = Path(sys.executable).with_name("coland")
+    lane = tmp_path / "lane.toml"
+    lane.write_text('name = "one_lane"\nduration_s = 40.0\n' + "".join(
+        f'[[agents]]\nid = "A{k + 1}"\naltitude_m = {500.0 - 50.0 * k}\n' for k in range(3)))
+    for args, code in (([], 0), (["--check"], 1)):
+        res = subprocess.run([str(coland), "run", str(lane), "--no-figures", "--out",
+                              str(tmp_path / f"r{code}"), *args], capture_output=True,
+                             text=True, timeout=300, check=False)
+        assert res.returncode == code, (args, res.stderr)
+        assert res.stdout.splitlines()[-1].startswith("verdict: FAILED — "), res.stdout
+        assert (tmp_path / f"r{code}" / "metrics.json").is_file(), "the run is kept"
