@@ -6,8 +6,9 @@ in a forked child process while this process draws the other two, so the figures
 half their CPU time in wall time. The child inherits the table and the imported modules
 (nothing is pickled or imported again) and leaves by ``os._exit``; an exception in it comes
 back through a pipe and is raised here, as if the figure had been drawn here. Where ``fork``
-is not the platform's (Windows, macOS) or inside a worker process (a process pool or a Dask
-worker already uses the cores), every figure is drawn here, one after the other.
+is not the platform's (Windows, macOS), inside a worker process (a process pool or a Dask
+worker already uses the cores) or while other Python threads run, every figure is drawn here,
+one after the other.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import multiprocessing
 import os
 import pickle
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -37,10 +39,12 @@ def _cores() -> int:
 
 
 def parallel_default() -> bool:
-    """Whether :func:`write_run_figures` forks by default here: Linux, two or more cores, and
-    not inside a worker process of a pool (whose parent already keeps the cores busy)."""
+    """Whether :func:`write_run_figures` forks by default here: Linux, two or more cores, not
+    inside a worker process of a pool (whose parent already keeps the cores busy), and no
+    other Python thread running (a fork copies only the calling thread: a lock another thread
+    holds would stay held in the child)."""
     return (sys.platform.startswith("linux") and hasattr(os, "fork") and _cores() >= 2
-            and multiprocessing.parent_process() is None)
+            and multiprocessing.parent_process() is None and threading.active_count() == 1)
 
 
 def write_run_figures(df: pd.DataFrame, obstacle: Obstacle | None, title: str, folder: Path,

@@ -9,6 +9,7 @@ lie inside the canvas and must not overlap one another.
 from __future__ import annotations
 
 import itertools
+import sys
 
 import numpy as np
 import pandas as pd
@@ -154,8 +155,17 @@ def test_an_error_drawing_a_figure_is_raised_here(shipped_flights, tmp_path, par
         assert (tmp_path / "actuators.png").is_file(), "this process drew the other two"
 
 
-def test_no_fork_inside_a_worker_process(monkeypatch):
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks on Linux only")
+def test_no_fork_inside_a_worker_process_or_beside_threads(monkeypatch):
     import multiprocessing
+    import threading
 
+    monkeypatch.setattr(runfigs, "_cores", lambda: 2)
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert runfigs.parallel_default() is True, "test setup: two cores, one thread: forks"
     monkeypatch.setattr(multiprocessing, "parent_process", lambda: object())
     assert runfigs.parallel_default() is False, "a pool's worker draws its figures itself"
+    monkeypatch.undo()
+    monkeypatch.setattr(runfigs, "_cores", lambda: 2)
+    monkeypatch.setattr(threading, "active_count", lambda: 2)
+    assert runfigs.parallel_default() is False, "no fork while another thread runs"
