@@ -21,6 +21,7 @@ sorted by J1; when nothing is feasible, :func:`least_violating` is the stand-in 
 
 from __future__ import annotations
 
+import csv
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -32,7 +33,7 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 from coland.analysis import requirements as cons
 from coland.controllers.fuzzy import spec
-from coland.records.files import write_text_atomic
+from coland.records.files import write_bytes_atomic, write_text_atomic
 from coland.tuning.evaluation import OBJECTIVES, Evaluation
 
 HISTORY = "history.csv"
@@ -77,13 +78,25 @@ def read_history(path: str | Path) -> pd.DataFrame:
 
 
 def append_history(rows: pd.DataFrame, path: str | Path) -> None:
-    """Append ``rows`` to the CSV at ``path`` (with the header if it is new), synced to disk."""
+    """Append ``rows`` to the CSV at ``path`` (with the header if it is new), synced to disk.
+
+    The rows are formatted first and written with single ``os.write`` calls on an append
+    descriptor, so an interrupt (Ctrl-C, SIGTERM: Python handles signals between calls) does
+    not cut a row in the middle of pandas' formatting; a row cut by a hard kill is dropped by a
+    resume (:func:`truncate_history` keeps the checkpoint's count of rows).
+    """
     p = Path(path)
     new = not p.exists()
-    with open(p, "a", encoding="utf-8", newline="") as fh:
-        rows.to_csv(fh, header=new, index=False, lineterminator="\n", na_rep="NaN")
-        fh.flush()
-        os.fsync(fh.fileno())
+    data = rows.to_csv(header=new, index=False, lineterminator="\n",
+                       na_rep="NaN").encode("utf-8")
+    fd = os.open(p, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def write_table(df: pd.DataFrame, path: str | Path) -> None:
@@ -91,15 +104,73 @@ def write_table(df: pd.DataFrame, path: str | Path) -> None:
     write_text_atomic(Path(path), df.to_csv(index=False, lineterminator="\n", na_rep="NaN"))
 
 
-def truncate_history(path: str | Path, generations: int) -> None:
-    """Drop the rows of generations after ``generations`` (written before a kill)."""
+def _records(text: str) -> list[tuple[int | None, int]]:
+    """The data records of a history CSV's text: (generation, or None for a record that is
+    cut or malformed; the offset just after it). Quoted fields may span lines."""
+    pieces = text.split("\n")
+    lines = [ln + "\n" for ln in pieces[:-1]] + ([pieces[-1]] if pieces[-1] else [])
+    ends: list[int] = []
+
+    def feed() -> Any:
+        pos = 0
+        for ln in lines:
+            pos += len(ln)
+            ends.append(pos)
+            yield ln
+
+    reader = csv.reader(feed())
+    header = next(reader, None)
+    out: list[tuple[int | None, int]] = []
+    if header is None:
+        return out
+    for rec in reader:
+        end = ends[-1]
+        gen: int | None = None
+        if len(rec) == len(header) and text[end - 1:end] == "\n":
+            try:
+                gen = int(rec[0])
+            except ValueError:
+                gen = None
+        out.append((gen, end))
+    return out
+
+
+def count_rows(path: str | Path, generations: int) -> int:
+    """The complete rows at the start of the history at ``path`` whose generation is at most
+    ``generations`` (0 when there is no file)."""
+    p = Path(path)
+    if not p.exists():
+        return 0
+    n = 0
+    for gen, _ in _records(p.read_bytes().decode("utf-8", "surrogateescape")):
+        if gen is None or gen > generations:
+            break
+        n += 1
+    return n
+
+
+def truncate_history(path: str | Path, generations: int, n_eval: int | None = None) -> None:
+    """Keep the history's first complete rows of generations up to ``generations`` (with
+    ``n_eval``, the checkpoint's count of evaluations: at most that many) and drop the rest:
+    rows of later generations written before a kill, a row cut by one. The kept part is the
+    file's own bytes (nothing is reformatted); with nothing kept the file is removed."""
     p = Path(path)
     if not p.exists():
         return
-    df = read_history(p)
-    keep = df[df["generation"] <= generations]
-    if len(keep) != len(df):
-        write_table(keep, p)
+    data = p.read_bytes()
+    text = data.decode("utf-8", "surrogateescape")
+    keep = 0
+    header_end = text.find("\n") + 1
+    n = 0
+    for gen, end in _records(text):
+        if gen is None or gen > generations or (n_eval is not None and n >= n_eval):
+            break
+        keep, n = end, n + 1
+    if n == 0:
+        p.unlink()
+        return
+    if keep < len(text):
+        write_bytes_atomic(p, text[:max(keep, header_end)].encode("utf-8", "surrogateescape"))
 
 
 def pareto_front(history: pd.DataFrame) -> pd.DataFrame:
@@ -136,5 +207,5 @@ def least_violating(history: pd.DataFrame) -> pd.Series:
 
 __all__ = ["F_COLUMNS", "G_COLUMNS", "HISTORY", "HISTORY_COLUMNS", "NO_FEASIBLE", "PARETO",
            "RAW_COLUMNS", "REPRODUCIBLE_COLUMNS", "STATE", "X_COLUMNS", "append_history",
-           "constraint_violation", "cost", "history_frame", "least_violating", "pareto_front",
-           "read_history", "truncate_history", "write_table"]
+           "constraint_violation", "cost", "count_rows", "history_frame", "least_violating",
+           "pareto_front", "read_history", "truncate_history", "write_table"]

@@ -12,8 +12,9 @@ The run folder holds:
   the last call; atomic;
 * ``history.csv`` — one row per evaluation, appended after each generation (schema:
   :mod:`.history`);
-* ``checkpoint.pkl`` — the pickled pymoo algorithm after the last complete generation (its
-  problem without an executor), replaced atomically (:mod:`.checkpoint`);
+* ``checkpoint.npz`` — the algorithm's state after the last complete generation, as data
+  (population, counters, the random generator's state; never a pickle), replaced atomically
+  (:mod:`.checkpoint`);
 * ``pareto.csv`` — at the end of a call: :func:`.history.pareto_front` of the whole history
   (header only when nothing was feasible);
 * ``pareto/<eval id>/<scenario>/`` — at the end of a call (``telemetry`` ``"pareto"``, the
@@ -30,11 +31,20 @@ stepped with ``algorithm.next()`` one generation at a time, so the checkpoint is
 generations, when its generation counter is consistent. The generation's evaluations are read
 from the offspring pymoo just evaluated (``algorithm.off``: the problem puts F, G, the reason
 and the wall time in pymoo's ``out``, :mod:`.problem`). The random generator lives in the
-algorithm (``algorithm.random_state``) and is pickled with it; on resume the loaded algorithm
-gets a new ``termination`` and its problem this call's executor. History rows are appended
-before the checkpoint is replaced; a resume first drops rows of generations after the checkpoint
-(a run killed in between re-flies them identically). Hence 5 + 5 resumed generations equal 10
-straight, evaluation for evaluation.
+algorithm (``algorithm.random_state``, a numpy Generator; pymoo 0.6.2 never draws from
+``np.random``'s global state) and its state is checkpointed with the population. A resume
+rebuilds a fresh NSGA-II from ``optimize.json``'s settings, its problem from the scenarios
+recorded there (every call flies them as recorded, so the first call flies what a resume does),
+sets it up with the termination and seed, and restores the checkpoint's state into it
+(:func:`.checkpoint.restore`). History rows are appended before the checkpoint is replaced; a
+resume first drops rows of generations after the checkpoint (a run killed in between re-flies
+them identically). Hence 5 + 5 resumed generations equal 10 straight, evaluation for
+evaluation. A run stopped before its first generation (no checkpoint yet) resumes from
+generation 0: the same as a fresh start with its seed.
+
+After a resume, ``optimize.json``'s ``settings.n_gen`` is the new planned total (a straight run
+with these settings makes the same history), ``generations_done`` the total done, and
+``calls`` lists each call (first generation, target, backend, start time).
 
 Backends (:mod:`.executors`, :func:`.executors.make_executor`): in-process (``workers=1``), a
 spawn process pool (``workers=N``), or Dask (``dask="local"``: a LocalCluster of ``workers``
@@ -64,11 +74,11 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.termination.max_gen import MaximumGenerationTermination
 
 from coland import __version__
-from coland.harness.scenario import Scenario
-from coland.records.rundir import write_json
+from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
+from coland.records.rundir import creatable_message, write_json
 from coland.tuning import checkpoint
 from coland.tuning.algorithm import OptimizeError, Settings, make_algorithm
-from coland.tuning.checkpoint import CHECKPOINT
+from coland.tuning.checkpoint import CHECKPOINT, LEGACY_CHECKPOINT
 from coland.tuning.evaluation import OBJECTIVES
 from coland.tuning.executors import Executor, make_executor
 from coland.tuning.history import (
@@ -94,8 +104,9 @@ from coland.tuning.runs import (
     write_pareto_runs,
 )
 
-FORMAT = checkpoint.FORMAT
-VERSION = checkpoint.VERSION
+FORMAT = checkpoint.STATE_FORMAT
+VERSION = 1
+"""The ``format`` and ``version`` of ``optimize.json``."""
 
 
 @dataclass(frozen=True)
@@ -146,16 +157,20 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
     if executor is None:
         _workers(workers)
     folder = Path(out)
-    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-        raise OptimizeError(f"{folder}: exists and is not an empty folder (use resume to "
-                            "continue a run)")
+    check_out(folder)
+    records = [sc.to_dict() for sc in scenarios]
     try:
-        problem = LandingProblem(scenarios)
+        problem = LandingProblem(_scenarios(records, "scenarios"))
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
     ex, owned = _executor(workers, dask, executor)
     try:
         folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        if owned:
+            ex.close()
+        raise OptimizeError(f"{folder}: cannot create the folder: "
+                            f"{exc.strerror or exc}") from None
     except BaseException:
         if owned:
             ex.close()
@@ -164,13 +179,69 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
     algorithm.setup(problem, termination=MaximumGenerationTermination(settings.n_gen),
                     seed=settings.seed)
     state = {"format": FORMAT, "version": VERSION, "settings": asdict(settings),
-             "seed": settings.seed, "scenarios": [sc.to_dict() for sc in scenarios],
-             "versions": _versions(),
-             "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+             "seed": settings.seed, "scenarios": records,
+             "versions": _versions(), "created_utc": _now(),
              "target_generations": settings.n_gen, "generations_done": 0, "n_eval": 0,
-             "finished": False, "telemetry": telemetry}
-    write_json(state, folder / STATE)
+             "finished": False, "telemetry": telemetry,
+             "calls": [_call("optimize", 0, settings.n_gen)]}
+    try:
+        write_json(state, folder / STATE)
+    except BaseException:
+        if owned:
+            ex.close()
+        raise
     return _drive(algorithm, ex, owned, folder, state, settings.n_gen, progress)
+
+
+def check_out(folder: Path) -> None:
+    """Raise OptimizeError (one line naming the path) unless ``folder`` can become a new
+    optimisation folder: absent (and creatable) or an empty folder. An optimisation folder is
+    pointed to ``--resume``. Nothing is created."""
+    if folder.is_dir():
+        if not any(folder.iterdir()):
+            return
+        if (folder / STATE).is_file():
+            raise OptimizeError(f"{folder}: is an optimisation folder already; continue it "
+                                f"with `{resume_command(folder)}` or choose another --out")
+        raise OptimizeError(f"{folder}: exists and is not an empty folder (choose another "
+                            "--out)")
+    if folder.exists() or folder.is_symlink():
+        raise OptimizeError(f"{folder}: is a file, not a folder (choose another --out)")
+    msg = creatable_message(folder)
+    if msg is not None:
+        raise OptimizeError(msg)
+
+
+def resume_command(folder: str | Path, *, workers: int | None = None,
+                   dask: str | None = None) -> str:
+    """The shell command that continues the run in ``folder`` (to its planned total)."""
+    import shlex
+
+    words = ["coland", "optimize", "--resume", shlex.quote(str(folder))]
+    if dask is not None:
+        words += ["--dask", shlex.quote(dask)]
+    if workers is not None:
+        words += ["--workers", str(workers)]
+    return " ".join(words)
+
+
+def _scenarios(records: Sequence[Any], where: str) -> list[Scenario]:
+    """The scenarios as ``optimize.json`` records them (what every call flies)."""
+    try:
+        return [scenario_from_dict(d, source=f"{where}[{i}]", resolved=True)
+                for i, d in enumerate(records)]
+    except ScenarioError as exc:
+        raise OptimizeError(str(exc)) from None
+
+
+def _now() -> str:
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _call(command: str, done: int, target: int) -> dict[str, Any]:
+    """One entry of ``optimize.json``'s ``calls`` (the backend is filled in by the loop)."""
+    return {"command": command, "from_generation": done, "target_generations": target,
+            "started_utc": _now()}
 
 
 def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None = None,
@@ -201,18 +272,64 @@ def resume(out: str | Path, *, more_gens: int | None = None, workers: int | None
     if more_gens is not None and (isinstance(more_gens, bool) or not isinstance(more_gens, int)
                                   or more_gens < 1):
         raise OptimizeError(f"gens: expected an integer >= 1, got {more_gens!r}")
+    state, algorithm, done = load_algorithm(folder)
+    planned = state.get("target_generations", state["settings"]["n_gen"])
+    target = planned if more_gens is None else done + more_gens
+    target = max(target, done)
+    algorithm.termination = MaximumGenerationTermination(target)
+    st = folder / STATE
+    ex, owned = _executor(workers, dask, executor)
     try:
-        state, algorithm, done = checkpoint.load(folder)
+        truncate_history(folder / HISTORY, done, state["n_eval"])
+        # the new plan is recorded before the first generation: an interrupted resume
+        # continues to it with a plain `--resume DIR`
+        state["target_generations"] = target
+        state["settings"] = {**state["settings"], "n_gen": target}
+        state.setdefault("calls", []).append(_call("resume", done, target))
+        state["finished"] = done >= target
+        write_json(state, st)
+    except BaseException:
+        if owned:
+            ex.close()
+        raise
+    return _drive(algorithm, ex, owned, folder, state, target, progress)
+
+
+def load_algorithm(folder: str | Path) -> tuple[dict[str, Any], NSGA2, int]:
+    """The run in ``folder`` rebuilt from data: its state (``optimize.json``, progress from the
+    checkpoint), a fresh NSGA-II of its settings on the problem of its recorded scenarios, set
+    up with its seed and the checkpoint's state restored (:mod:`.checkpoint`), and the
+    generations done. Nothing is unpickled; the problem evaluates in this process until it is
+    given an executor. The termination is the planned total's (a resume replaces it).
+
+    Raises:
+        OptimizeError: No usable folder, state file or checkpoint (one line naming the file).
+    """
+    folder = Path(folder)
+    try:
+        state, ck, done = checkpoint.load(folder)
     except checkpoint.CheckpointError as exc:
         raise OptimizeError(str(exc)) from None
+    st = folder / STATE
     _state_telemetry(state, folder)
-    target = state["target_generations"] if more_gens is None else done + more_gens
-    target = max(target, done)
-    state["target_generations"] = target
-    ex, owned = _executor(workers, dask, executor)
-    truncate_history(folder / HISTORY, done)
-    algorithm.termination = MaximumGenerationTermination(target)
-    return _drive(algorithm, ex, owned, folder, state, target, progress)
+    try:
+        settings = Settings(**state["settings"]).check()
+    except (TypeError, OptimizeError) as exc:
+        raise OptimizeError(f"{st}: settings: {exc}") from None
+    try:
+        problem = LandingProblem(_scenarios(state["scenarios"], f"{st}: scenarios"))
+    except ValueError as exc:
+        raise OptimizeError(str(exc)) from None
+    algorithm = make_algorithm(settings)
+    planned = max(state.get("target_generations", settings.n_gen), done, 1)
+    algorithm.setup(problem, termination=MaximumGenerationTermination(planned),
+                    seed=settings.seed)
+    if ck is not None:
+        try:
+            checkpoint.restore(algorithm, ck)
+        except checkpoint.CheckpointError as exc:
+            raise OptimizeError(f"{folder / CHECKPOINT}: {exc}") from None
+    return state, algorithm, done
 
 
 def _executor(workers: int | None, dask: str | None,
@@ -303,6 +420,9 @@ def _generations(algorithm: NSGA2, executor: Executor, folder: Path, state: dict
 
     done = state["generations_done"]
     state["backend"] = executor.backend
+    calls = state.get("calls")
+    if isinstance(calls, list) and calls and isinstance(calls[-1], dict):
+        calls[-1]["backend"] = executor.backend
     stats = _Stats.from_history(folder / HISTORY)
     bar = tqdm(total=target, initial=done, unit="gen", disable=not progress, file=sys.stderr,
                dynamic_ncols=True, desc="optimize")
@@ -322,7 +442,8 @@ def _generations(algorithm: NSGA2, executor: Executor, folder: Path, state: dict
             append_history(rows, folder / HISTORY)
             state["n_eval"] += len(evals)
             state["generations_done"] = done
-            checkpoint.write_checkpoint(algorithm, folder / CHECKPOINT)
+            checkpoint.write_checkpoint(algorithm, folder / CHECKPOINT,
+                                        settings=state["settings"])
             write_json(state, folder / STATE)
             stats.add(rows)
             n_new += len(evals)
@@ -373,5 +494,6 @@ class _Stats:
         return f"{rate:.2f} eval/s, feasible {share:.0%}, best {best}"
 
 
-__all__ = ["CHECKPOINT", "HISTORY", "PARETO", "STATE", "OptimizeError", "OptimizeResult",
-           "Settings", "make_algorithm", "optimize", "resume"]
+__all__ = ["CHECKPOINT", "HISTORY", "LEGACY_CHECKPOINT", "PARETO", "STATE", "OptimizeError",
+           "OptimizeResult", "Settings", "check_out", "load_algorithm", "make_algorithm",
+           "optimize", "resume", "resume_command"]

@@ -14,10 +14,12 @@ reads the evaluations of a generation back from the algorithm's offspring
 (:func:`population_evaluations`) — the problem keeps no count, no pending list and no backend:
 evaluating the same rows gives the same ``out`` (but ``wall_s``) whatever the executor.
 
-Pickled (a checkpoint), the problem holds its scenarios only; after unpickling it evaluates in
-this process until an executor is given (:attr:`LandingProblem.executor`). Checkpoints written
-when the problem owned its backend (``workers``, ``dask``, ``n_eval``, ``_backend``,
-``_pending``, ``_pool``) load the same way.
+Checkpoints hold no problem (:mod:`.checkpoint`: a resume rebuilds it from the scenarios in
+``optimize.json``). Pickled, the problem holds its scenarios only; after unpickling it evaluates
+in this process until an executor is given (:attr:`LandingProblem.executor`). Old pickled
+checkpoints, converted knowingly by their owner (``python -m coland.tuning.checkpoint
+convert``), may hold a problem pickled when it owned its backend (``workers``, ``dask``,
+``n_eval``, ``_backend``, ``_pending``, ``_pool``): it loads the same way.
 """
 
 from __future__ import annotations

@@ -8,7 +8,6 @@ attempt(s); nothing in the library reads a test hook.
 import json
 import multiprocessing
 import os
-import pickle
 import signal
 import time
 
@@ -21,7 +20,7 @@ from coland.tuning import history as hist
 from coland.tuning.checkpoint import CHECKPOINT
 from coland.tuning.evaluation import F_FAIL, WORKER_DIED, FlyScenarios
 from coland.tuning.executors import InProcessExecutor, PoolExecutor
-from coland.tuning.optimize import OptimizeError, Settings, optimize, resume
+from coland.tuning.optimize import OptimizeError, Settings, load_algorithm, optimize, resume
 from coland.tuning.problem import LandingProblem, evaluations
 
 SETTINGS = Settings(pop_size=4, n_gen=2, seed=5)
@@ -45,8 +44,10 @@ def test_dask_local_history_equals_one_process(one_process, low, tmp_path):
     # backend; a resume in one process carries on
     blob = (res.out / CHECKPOINT).read_bytes()
     assert b"distributed" not in blob and b"coland.tuning.executors" not in blob
-    problem = pickle.loads(blob)["algorithm"].problem
-    assert isinstance(problem.executor, InProcessExecutor)
+    with np.load(res.out / CHECKPOINT, allow_pickle=False) as z:
+        assert all(z[k].dtype != object for k in z.files), "plain data"
+    _, algo, _ = load_algorithm(res.out)
+    assert isinstance(algo.problem.executor, InProcessExecutor)
     state = json.loads((res.out / hist.STATE).read_text())
     assert state["backend"] == {"dask": "local", "workers": 2}
     again = resume(res.out, more_gens=1, workers=1, progress=False)

@@ -1,7 +1,6 @@
 """NSGA-II driver: files, exact floats, resume equality (2 + 2 == 4), worker invariance."""
 
 import json
-import pickle
 
 import numpy as np
 import pandas as pd
@@ -40,16 +39,17 @@ def test_files_and_history_rows(straight):
 
 
 def test_history_floats_are_exact(straight):
-    """The CSV holds the pymoo population's values bit for bit."""
-    with open(straight.out / opt.CHECKPOINT, "rb") as fh:
-        algo = pickle.load(fh)["algorithm"]
+    """The CSV holds the pymoo population's values bit for bit: every member of the
+    checkpointed population is a history row, X and F identical."""
+    _, algo, done = opt.load_algorithm(straight.out)
+    assert done == 4 and len(algo.pop) == 4
     h = read_history(straight.out / opt.HISTORY)
-    last = h[h["generation"] == 4]
-    X = last[list(hist.X_COLUMNS)].to_numpy()
-    F = last[list(hist.F_COLUMNS)].to_numpy()
-    off = algo.off  # the offspring of generation 4, in evaluation order
-    np.testing.assert_array_equal(off.get("X"), X)
-    np.testing.assert_array_equal(off.get("F"), F)
+    X = h[list(hist.X_COLUMNS)].to_numpy()
+    F = h[list(hist.F_COLUMNS)].to_numpy()
+    for x, f in zip(algo.pop.get("X"), algo.pop.get("F"), strict=True):
+        rows = np.flatnonzero((X == x).all(axis=1))
+        assert len(rows) >= 1, "a population member is a history row"
+        assert any(np.array_equal(F[r], f) for r in rows)
 
 
 def test_resume_two_plus_two_equals_four_straight(straight, low, tmp_path):
@@ -75,6 +75,23 @@ def test_resume_drops_rows_written_after_the_checkpoint(low, tmp_path):
     res = resume(out, more_gens=1, workers=1, progress=False)
     h2 = read_history(res.history)
     assert len(h2) == 8 and h2["eval"].tolist() == list(range(8))
+
+
+def test_resume_drops_a_row_cut_by_a_kill(low, tmp_path):
+    """A hard kill while a generation's rows were appended leaves part of a row; the resume
+    keeps the checkpoint's count of rows and rewrites the rest exactly."""
+    straight = optimize([low], Settings(pop_size=4, n_gen=2, seed=2), tmp_path / "s",
+                        workers=1, progress=False)
+    out = tmp_path / "cut"
+    optimize([low], Settings(pop_size=4, n_gen=1, seed=2), out, workers=1, progress=False)
+    with open(out / opt.HISTORY, "a", encoding="utf-8") as fh:
+        fh.write("1,4,0.5")  # the start of a row, generation field short, no newline
+    res = resume(out, more_gens=1, workers=1, progress=False)
+    a = read_history(straight.history)[NO_WALL]
+    b = read_history(res.history)[NO_WALL]
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    text = (out / opt.HISTORY).read_text()
+    assert text.count("\n") == 9 and "1,4,0.5\n" not in text
 
 
 def test_resume_of_a_finished_run_without_gens_does_nothing(straight, tmp_path):
@@ -109,42 +126,71 @@ def test_invalid_settings_name_the_field(field, value, match):
         Settings(**{field: value}).check()
 
 
-def test_out_must_be_new_and_resume_needs_a_checkpoint(low, tmp_path):
+def test_out_must_be_new_and_resume_needs_an_optimisation_folder(low, tmp_path):
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "x").write_text("")
     with pytest.raises(OptimizeError, match="not an empty folder"):
         optimize([low], SETTINGS, tmp_path / "full", workers=1, progress=False)
-    with pytest.raises(OptimizeError, match="no checkpoint.pkl"):
+    with pytest.raises(OptimizeError, match="no optimize.json"):
         resume(tmp_path / "full", workers=1, progress=False)
 
 
-def test_a_checkpoint_from_before_the_layout_resumes(straight, tmp_path, monkeypatch):
-    """Its problem pickled as ``coland.harness.tuning.problem.LandingProblem``, with the
-    backend attributes the problem owned then (workers, dask, n_eval, _backend, _pending)."""
+@pytest.mark.parametrize("make,match", [
+    (lambda d: (d / "f").write_text("keep") and d / "f", "f: is a file, not a folder"),
+    (lambda d: (d / "f").write_text("keep") and d / "f" / "x",
+     "x: cannot create it: .*f is a file, not a folder"),
+])
+def test_out_that_cannot_be_a_folder_is_refused_before_any_work(low, tmp_path, make, match):
+    out = make(tmp_path)
+    with pytest.raises(OptimizeError, match=match) as info:
+        optimize([low], SETTINGS, out, workers=1, progress=False)
+    assert "\n" not in str(info.value)
+    assert (tmp_path / "f").read_text() == "keep"
+
+
+def test_an_optimisation_folder_as_out_points_to_resume(straight, low):
+    with pytest.raises(OptimizeError, match="is an optimisation folder already; continue it "
+                                            "with `coland optimize --resume "):
+        optimize([low], SETTINGS, straight.out, workers=1, progress=False)
+
+
+def test_a_run_stopped_before_its_first_generation_resumes_as_a_fresh_start(low, tmp_path,
+                                                                           monkeypatch):
+    """Interrupted during generation 1 (no checkpoint yet): ``resume`` starts it from its seed,
+    and the result equals the straight run."""
+    from coland.tuning.problem import LandingProblem
+
+    real = LandingProblem._evaluate
+
+    def interrupted(self, X, out, *a, **k):
+        raise KeyboardInterrupt
+
+    out = tmp_path / "early"
+    monkeypatch.setattr(LandingProblem, "_evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        optimize([low], Settings(pop_size=4, n_gen=2, seed=11), out, workers=1,
+                 progress=False)
+    assert (out / opt.STATE).is_file() and not (out / opt.CHECKPOINT).exists()
+    monkeypatch.setattr(LandingProblem, "_evaluate", real)
+    with pytest.raises(OptimizeError, match="continue it with `coland optimize --resume"):
+        optimize([low], Settings(pop_size=4, n_gen=2, seed=11), out, workers=1,
+                 progress=False)
+    res = resume(out, more_gens=2, workers=1, progress=False)
+    assert res.generations == 2 and res.n_eval == 8
+    h = read_history(res.history)[NO_WALL]
+    ref = optimize([low], Settings(pop_size=4, n_gen=2, seed=11), tmp_path / "ref",
+                   workers=1, progress=False)
+    pd.testing.assert_frame_equal(h, read_history(ref.history)[NO_WALL], check_exact=True)
+
+
+def test_resume_records_the_total_in_optimize_json(straight, tmp_path):
     import shutil
-    import sys
 
-    from coland.tuning import problem as problem_module
-    from coland.tuning.checkpoint import CHECKPOINT
-
-    out = tmp_path / "old"
+    out = tmp_path / "more"
     shutil.copytree(straight.out, out)
-    blob = pickle.loads((out / CHECKPOINT).read_bytes())
-    problem = blob["algorithm"].problem
-    old = {k: v for k, v in problem.__dict__.items() if k != "executor"}
-    old.update(workers=2, dask=None, n_eval=16, _backend=None, _pending=[])
-    cls = type(problem)
-    monkeypatch.setitem(sys.modules, "coland.harness.tuning.problem", problem_module)
-    monkeypatch.setattr(cls, "__module__", "coland.harness.tuning.problem")
-    monkeypatch.setattr(cls, "__getstate__", lambda self: old)
-    raw = pickle.dumps(blob, protocol=pickle.HIGHEST_PROTOCOL)
-    monkeypatch.undo()
-    assert b"coland.harness.tuning.problem" in raw
-    with pytest.raises(ModuleNotFoundError):
-        pickle.loads(raw)
-    (out / CHECKPOINT).write_bytes(raw)
-    res = resume(out, more_gens=1, workers=1, progress=False)
-    assert res.generations == 5 and res.n_eval == 20
-    h = read_history(res.history)
-    pd.testing.assert_frame_equal(h.iloc[:16][NO_WALL],
-                                  read_history(straight.history)[NO_WALL], check_exact=True)
+    resume(out, more_gens=1, workers=1, progress=False)
+    state = json.loads((out / opt.STATE).read_text())
+    assert state["generations_done"] == 5 and state["target_generations"] == 5
+    assert state["settings"]["n_gen"] == 5, "the planned total, as a straight run's setting"
+    assert [c["command"] for c in state["calls"]] == ["optimize", "resume"]
+    assert state["calls"][1]["from_generation"] == 4 and state["calls"][1]["backend"]
