@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coland.analysis import requirements as cons
-from coland.api import run_scenario
+from coland.api import simulate
 from coland.harness.scenario import Scenario
 from coland.harness.simulator import Fleet
 
@@ -114,7 +114,7 @@ def evaluate_one(x: np.ndarray, scenarios: Sequence[Scenario],
         for sc in scenarios:
             key, fleet = _fleet_for(sc, cache)
             try:
-                res = run_scenario(sc, write=False, params=x, fleet=fleet, figures=False)
+                res = simulate(sc, params=x, fleet=fleet)
             except Exception:
                 cache.pop(key, None)
                 raise

@@ -26,7 +26,7 @@ paper's (it gives no number), calibrated on that small probe only; change them t
 :class:`OscillationCriteria`.
 
 :func:`check_candidate` flies a vector on the optimisation's scenarios with
-``run_scenario(sc, write=False, params=x)`` and applies the test to every agent
+``simulate(sc, params=x)`` and applies the test to every agent
 (:func:`assess_flight`); :func:`oscillating` is the verdict, shared with
 ``docs/accept_tuned.py``.
 """
@@ -143,13 +143,13 @@ def check_candidate(x: np.ndarray, scenarios: Sequence[Scenario], eval_index: in
                     criteria: OscillationCriteria = OscillationCriteria()) -> CandidateCheck:
     """Fly ``x`` on ``scenarios`` (nothing written) and apply the oscillation test."""
     from coland.analysis.metrics import LANDED
-    from coland.api import run_scenario
+    from coland.api import simulate
 
     agents: list[AgentCheck] = []
     J = [0.0, 0.0]
     try:
         for sc in scenarios:
-            res = run_scenario(sc, write=False, params=np.asarray(x, float), figures=False)
+            res = simulate(sc, params=np.asarray(x, float))
             agents += assess_flight(res.telemetry, sc.name, criteria)
             for k, name in enumerate(("J1", "J2")):
                 v = res.metrics["fleet"][f"{name}_total"]
