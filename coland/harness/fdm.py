@@ -13,6 +13,16 @@ Determinism (measured on jsbsim 1.3.3, recorded here because the harness depends
 
 With these rules a reused instance flies bit-identically to a fresh one.
 
+* Properties the harness changes for one run only (turbulence settings, actuator malfunctions,
+  coefficients scaled by a fault) go through :meth:`Aircraft.write_sticky`, which keeps the value
+  before the first write; the next ``reset`` restores them before JSBSim's reset, so the next
+  run starts from the model as loaded. What cannot be read back (JSBSim's write-only cosine-gust
+  properties) makes the harness :meth:`Aircraft.invalidate` the instance: its next reset builds
+  a fresh one.
+* JSBSim does not re-seed its random generator on ``reset_to_initial_conditions`` (measured on
+  1.3.3: the turbulence stream continues), so ``reset`` writes ``simulation/randomseed`` before
+  every reset.
+
 The time step is part of the model: JSBSim's FCS components (integrators, actuator lag filters
 and rate limits) take the channel's time step when the model is *loaded*, so a later ``set_dt``
 moves the rigid body at the new step while every FCS component keeps the old one (the default
@@ -25,6 +35,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 
 import jsbsim
@@ -124,19 +135,56 @@ def new_fdm(aircraft: str, dt_s: float) -> jsbsim.FGFDMExec:
 def write_ic(fdm: jsbsim.FGFDMExec, *, altitude_m: float, ground_elevation_m: float,
              speed_mps: float, alpha_deg: float, theta_deg: float, beta_deg: float = 0.0,
              phi_deg: float = 0.0, psi_deg: float = 0.0, p_degps: float = 0.0,
-             q_degps: float = 0.0, r_degps: float = 0.0) -> None:
-    """Write an initial condition (always in this order; see the module note on determinism)."""
+             q_degps: float = 0.0, r_degps: float = 0.0, wind_north_mps: float = 0.0,
+             wind_east_mps: float = 0.0) -> None:
+    """Write an initial condition (always in this order; see the module note on determinism).
+
+    Speed, α and β are air-relative. In a (horizontal) wind, JSBSim's IC wind setters keep the
+    ground velocity and change the airspeed (``coland.harness.atmosphere``, module note), so the
+    IC is first written ground-relative — the ground velocity is the air velocity plus the wind,
+    in body axes — and the wind last; after ``run_ic`` JSBSim's airspeed, α and β are the ones
+    asked for. Without wind nothing else is written (the IC of a still-air run is unchanged).
+    """
+    speed, alpha, beta = speed_mps, alpha_deg, beta_deg
+    windy = wind_north_mps != 0.0 or wind_east_mps != 0.0
+    if windy:
+        speed, alpha, beta = ground_relative(speed_mps, alpha_deg, beta_deg, theta_deg, phi_deg,
+                                             psi_deg, wind_north_mps, wind_east_mps)
     fdm["ic/terrain-elevation-ft"] = ground_elevation_m / FT
     fdm["ic/h-sl-ft"] = (ground_elevation_m + altitude_m) / FT
-    fdm["ic/vt-fps"] = speed_mps / FT
-    fdm["ic/alpha-deg"] = alpha_deg
-    fdm["ic/beta-deg"] = beta_deg
+    fdm["ic/vt-fps"] = speed / FT
+    fdm["ic/alpha-deg"] = alpha
+    fdm["ic/beta-deg"] = beta
     fdm["ic/theta-deg"] = theta_deg
     fdm["ic/phi-deg"] = phi_deg
     fdm["ic/psi-true-deg"] = psi_deg
     fdm["ic/p-rad_sec"] = p_degps * DEG
     fdm["ic/q-rad_sec"] = q_degps * DEG
     fdm["ic/r-rad_sec"] = r_degps * DEG
+    if windy:
+        fdm["ic/vw-mag-fps"] = math.hypot(wind_north_mps, wind_east_mps) / FT
+        # JSBSim's IC direction is where the wind blows *to*, degrees clockwise from north
+        fdm["ic/vw-dir-deg"] = math.degrees(math.atan2(wind_east_mps, wind_north_mps)) % 360.0
+
+
+def ground_relative(speed_mps: float, alpha_deg: float, beta_deg: float, theta_deg: float,
+                    phi_deg: float, psi_deg: float, wind_north_mps: float,
+                    wind_east_mps: float) -> tuple[float, float, float]:
+    """(ground speed [m/s], α [deg], β [deg]) of the ground velocity of an aircraft flying the
+    air-relative (speed, α, β) at attitude (φ, θ, ψ) in the wind (north, east) (JSBSim's body
+    axes: u = V cos α cos β, v = V sin β, w = V sin α cos β; ground = air + wind)."""
+    a, b = math.radians(alpha_deg), math.radians(beta_deg)
+    ph, th, ps = math.radians(phi_deg), math.radians(theta_deg), math.radians(psi_deg)
+    cph, sph, cth, sth, cps, sps = (math.cos(ph), math.sin(ph), math.cos(th), math.sin(th),
+                                    math.cos(ps), math.sin(ps))
+    l2b = np.array([[cth * cps, cth * sps, -sth],
+                    [sph * sth * cps - cph * sps, sph * sth * sps + cph * cps, sph * cth],
+                    [cph * sth * cps + sph * sps, cph * sth * sps - sph * cps, cph * cth]])
+    air = speed_mps * np.array([math.cos(a) * math.cos(b), math.sin(b),
+                                math.sin(a) * math.cos(b)])
+    g = air + l2b @ np.array([wind_north_mps, wind_east_mps, 0.0])
+    vg = float(np.linalg.norm(g))
+    return vg, math.degrees(math.atan2(g[2], g[0])), math.degrees(math.asin(g[1] / vg))
 
 
 class Aircraft:
@@ -155,6 +203,8 @@ class Aircraft:
         self._fdm: jsbsim.FGFDMExec | None = None
         self._ic_key: tuple | None = None
         self._offset = np.zeros(len(sig.STATE))
+        self._sticky: dict[str, float] = {}  # property → its value before the harness wrote it
+        self._wind_nodes: tuple | None = None
 
     @property
     def dt_s(self) -> float:
@@ -163,21 +213,29 @@ class Aircraft:
         return self._dt_s
 
     def reset(self, ic_key: tuple, ic: dict[str, float], x0_m: float, y0_m: float,
-              trim_commands: np.ndarray, seed: int) -> None:
+              trim_commands: np.ndarray, seed: int,
+              before_ic: Callable[[Aircraft], None] | None = None) -> None:
         """Start a run: IC ``ic`` (kwargs of :func:`write_ic`), surfaces at ``trim_commands``.
 
         ``ic_key`` identifies the IC; the same key reuses the FGFDMExec, another builds a new one.
+        ``seed`` is written to ``simulation/randomseed`` before JSBSim's reset (which does not
+        re-seed). ``before_ic(self)`` runs after the reset, before ``run_ic`` (the turbulence
+        settings: ``run_ic`` already draws from the random stream).
         """
-        if self._fdm is None or ic_key != self._ic_key:
+        if self._fdm is not None and ic_key == self._ic_key:
+            self._restore()
+        else:
             self._fdm = new_fdm(self.aircraft, self._dt_s)
             write_ic(self._fdm, **ic)
             self._ic_key = ic_key
+            self._sticky = {}
             pm = self._fdm.get_property_manager()
             self._state_nodes = [pm.get_node(name, False) for name, _ in _READ_STATE]
             self._extra_nodes = [pm.get_node(name, False) for name, _ in _READ_EXTRA]
             self._write_nodes = [pm.get_node(name, True) for name, _ in _WRITE]
             self._contact_node = pm.get_node("fcs/contact-any", False)
             self._trim_node = pm.get_node("fcs/elevator-trim-rad", False)
+            self._wind_nodes = None
             self.run = self._fdm.run
         fdm = self._fdm
         fdm["simulation/randomseed"] = seed
@@ -186,11 +244,50 @@ class Aircraft:
         fdm["fcs/elevator-trim-rad"] = float(trim_commands[sig.ELEVATOR])
         fdm["fcs/tvc-trim-rad"] = float(trim_commands[sig.TVC])
         fdm["propulsion/engine[0]/set-running"] = 1
+        if before_ic is not None:
+            before_ic(self)
         fdm.set_trim_status(True)
         fdm.run_ic()
         fdm.set_trim_status(False)
         self._offset[sig.X_] = x0_m
         self._offset[sig.Y_] = y0_m
+
+    def write_sticky(self, name: str, value: float) -> None:
+        """Write property ``name`` for this run only: its value before the first such write is
+        restored at the next :meth:`reset` (see the module note)."""
+        fdm = self.fdm
+        if name not in self._sticky:
+            self._sticky[name] = fdm[name]
+        fdm[name] = value
+
+    def _restore(self) -> None:
+        fdm = self._fdm
+        for name, value in reversed(list(self._sticky.items())):
+            fdm[name] = value
+        self._sticky = {}
+
+    def invalidate(self) -> None:
+        """This FGFDMExec holds state that cannot be restored: build a fresh one at the next
+        :meth:`reset`."""
+        self._ic_key = None
+
+    def command_node(self, col: int) -> jsbsim.FGPropertyNode:
+        """The FCS input node of command column ``col`` (layout ``controllers.signals.CMD``);
+        its unit is the FCS's (normalised surface command, or the throttle setting)."""
+        return self._write_nodes[col]
+
+    def wind_nodes(self) -> tuple[jsbsim.FGPropertyNode, jsbsim.FGPropertyNode]:
+        """The nodes of ``atmosphere/wind-north-fps`` and ``atmosphere/wind-east-fps``."""
+        if self._wind_nodes is None:
+            pm = self.fdm.get_property_manager()
+            self._wind_nodes = (pm.get_node("atmosphere/wind-north-fps", False),
+                                pm.get_node("atmosphere/wind-east-fps", False))
+        return self._wind_nodes
+
+    def state_value(self, k: int) -> float:
+        """One entry of the control state (index ``k`` of ``controllers.signals.STATE``) in SI
+        units, offsets included: what :meth:`read_state` would give, for one value."""
+        return (_GET(self._state_nodes[k]) * _SCALE_STATE[k] + self._offset[k])
 
     def read_state(self) -> np.ndarray:
         """The control state (layout ``controllers.signals.STATE``) in SI units (one agent's

@@ -38,6 +38,8 @@ import pandas as pd
 from coland.controllers import signals as sig
 from coland.controllers.base import Controller, clip_kernel
 from coland.controllers.trim_schedule import TrimSchedule
+from coland.harness.atmosphere import Atmosphere, agent_seed
+from coland.harness.faults import COMMAND_COLUMN, Struck
 from coland.harness.fdm import EXTRA, Aircraft, BatchIO, aircraft_file
 from coland.harness.scenario import Scenario, ScenarioError
 from coland.harness.stack import Stack, build_stack
@@ -61,6 +63,11 @@ class Outcome:
     end_tick: list[int]
     trims: list[TrimPoint]
     min_obstacle_clearance_m: list[float | None] = field(default_factory=list)
+    #: per ``scenario.faults`` entry: the tick it struck at (None: it never struck)
+    fault_ticks: list[int | None] = field(default_factory=list)
+    #: per ``scenario.atmosphere.gusts`` entry, per agent: the tick it started on that agent
+    #: (None: not on that agent, or never)
+    gust_ticks: list[list[int | None]] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -116,10 +123,13 @@ class Fleet:
         """Put every agent at its IC with the trim commands; return (trim matrix, trim points).
 
         Each agent's controls start at JSBSim's trim for its IC's height, speed and flight-path
-        angle (γ = θ − α); TVC trim is 0.
+        angle (γ = θ − α); TVC trim is 0. Agent i's random stream (JSBSim's turbulence) is
+        seeded with ``agent_seed(scenario.seed, i)`` (:func:`coland.harness.atmosphere.agent_seed`),
+        so every agent flies its own turbulence; the wind at the start height goes into the IC.
         """
         trims: list[TrimPoint] = []
         T = np.zeros((len(scenario.agents), len(sig.CMD)))
+        air = Atmosphere(scenario.atmosphere)
         for i, (ag, a) in enumerate(zip(self.agents, scenario.agents, strict=True)):
             tp = trim_point(self.aircraft, a.altitude_m, a.speed_mps, a.gamma_deg,
                             scenario.ground_elevation_m)
@@ -129,10 +139,46 @@ class Fleet:
             ic = dict(altitude_m=a.altitude_m, ground_elevation_m=scenario.ground_elevation_m,
                       speed_mps=a.speed_mps, alpha_deg=a.alpha_deg, theta_deg=a.theta_deg,
                       beta_deg=a.beta_deg, phi_deg=a.phi_deg, psi_deg=a.psi_deg,
-                      p_degps=a.p_degps, q_degps=a.q_degps, r_degps=a.r_degps)
+                      p_degps=a.p_degps, q_degps=a.q_degps, r_degps=a.r_degps,
+                      **air.ic_wind(a.altitude_m))
             key = (self.dt_s, *sorted(ic.items()))
-            ag.reset(key, ic, a.x_m, a.lane_offset_m, T[i], scenario.seed)
+            ag.reset(key, ic, a.x_m, a.lane_offset_m, T[i], agent_seed(scenario.seed, i),
+                     before_ic=air.before_ic)
         return T, trims
+
+
+@dataclass(frozen=True)
+class _Event:
+    """A fault or a gust waiting for its agent: at ``tick`` (≥ 0), or when the agent's state
+    entry ``state`` reaches ``threshold`` (``rising``: at or above it; else below it)."""
+
+    agent: int
+    tick: int = -1
+    state: int = -1
+    threshold: float = 0.0
+    rising: bool = True
+    fault: int | None = None
+    gust: int | None = None
+
+
+def _events(sc: Scenario) -> list[_Event]:
+    """Every fault and gust of ``sc`` as events, faults first, in scenario order."""
+    ids = sc.agent_ids
+    out = []
+    for j, f in enumerate(sc.faults):
+        i = ids.index(f.agent)
+        if f.at_time_s is not None:
+            out.append(_Event(agent=i, tick=round(f.at_time_s * sc.rate_hz), fault=j))
+        else:
+            out.append(_Event(agent=i, state=sig.H, threshold=float(f.below_height_m),
+                              rising=False, fault=j))
+    for j, g in enumerate(sc.atmosphere.gusts):
+        for i in ([ids.index(g.agent)] if g.agent else range(len(ids))):
+            if g.at_time_s is not None:
+                out.append(_Event(agent=i, tick=round(g.at_time_s * sc.rate_hz), gust=j))
+            else:
+                out.append(_Event(agent=i, state=sig.X_, threshold=float(g.at_x_m), gust=j))
+    return out
 
 
 def _probes(controllers: Sequence[Controller]) -> tuple[list[tuple[Controller, int, int]],
@@ -211,8 +257,8 @@ class Simulator:
         """Put every agent at its initial condition with fresh controllers (a new stack).
 
         ``seed``: accepted for the Gymnasium-style contract; a flight is deterministic and its
-        random streams (none yet) are seeded from ``scenario.seed``, so a seed other than None
-        or the scenario's is an error.
+        random streams (JSBSim's turbulence, one per agent) are seeded from ``scenario.seed``,
+        so a seed other than None or the scenario's is an error.
         """
         sc = self.scenario
         if seed is not None and seed != sc.seed:
@@ -245,6 +291,12 @@ class Simulator:
         self._XEpre = np.zeros_like(self._XE)
         self._low: list[int] = []
         self._near: BatchIO | None = None
+        self._air = Atmosphere(sc.atmosphere)
+        self._events = _events(sc)
+        self._struck: list[Struck] = []
+        self._jams: list[Struck] = []
+        self._fault_ticks: list[int | None] = [None] * len(sc.faults)
+        self._gust_ticks: list[list[int | None]] = [[None] * n for _ in sc.atmosphere.gusts]
         self._tick = 0
         self._closed = False
         return self._result()
@@ -295,7 +347,9 @@ class Simulator:
         """Per agent: termination reason, end tick, trim point and obstacle clearance."""
         clr = [None if math.isnan(c) else float(c) for c in self._clearance]
         return Outcome(termination=list(self._status), end_tick=list(self._end_tick),
-                       trims=list(self._trims), min_obstacle_clearance_m=clr)
+                       trims=list(self._trims), min_obstacle_clearance_m=clr,
+                       fault_ticks=list(self._fault_ticks),
+                       gust_ticks=[list(g) for g in self._gust_ticks])
 
     def telemetry(self) -> pd.DataFrame:
         """The telemetry table of the finished flight (columns: ``harness.telemetry``)."""
@@ -346,11 +400,21 @@ class Simulator:
                 if not active:
                     return True
                 self._io = BatchIO(agents, active)
+            if self._air.sheared:  # the wind at each agent's height, held to the next tick
+                self._air.write_wind(agents, self._io.rows, X[:, sig.H])
             self._R = R = self.stack.reference.reference(X, tick * dt)
             for c in self.stack.controllers:
                 c.step(X, R, self._U, dt * cdiv)
             clip_kernel(self._U)
             self._io.write(self._U, R)  # and R's trim: J1, J2 count from the equilibrium here
+            for struck in self._struck:  # commands a fault holds override the controllers'
+                struck.hold()
+        if self._events:
+            self._fire(tick)
+        if self._jams:
+            for struck in self._jams:
+                struck.tick()
+            self._jams = [j for j in self._jams if j.jamming]
         io = self._io
         if rec is not None and tick % ldiv == 0 and tick < sc.n_ticks:  # last row: _finish()
             if tick % cdiv:
@@ -391,6 +455,33 @@ class Simulator:
             self._low = [i for i in low if i in active]
             self._near = BatchIO(agents, self._low) if self._low else None
         return False
+
+    def _fire(self, tick: int) -> None:
+        """Strike the faults and start the gusts that are due at this tick (before its step)."""
+        agents, pending = self.fleet.agents, []
+        for ev in self._events:
+            i = ev.agent
+            if self._status[i] != FLYING:
+                continue  # its agent has ended: it never comes
+            if ev.tick >= 0:
+                due = tick == ev.tick
+            elif ev.rising:
+                due = agents[i].state_value(ev.state) >= ev.threshold
+            else:
+                due = agents[i].state_value(ev.state) < ev.threshold
+            if not due:
+                pending.append(ev)
+            elif ev.fault is not None:
+                cfg = self.scenario.faults[ev.fault]
+                struck = Struck(agents[i], cfg, float(self._U[i, COMMAND_COLUMN[cfg.actuator]]))
+                self._struck.append(struck)
+                if struck.jamming:
+                    self._jams.append(struck)
+                self._fault_ticks[ev.fault] = tick
+            else:
+                self._air.start_gust(agents[i], self.scenario.atmosphere.gusts[ev.gust])
+                self._gust_ticks[ev.gust][i] = tick
+        self._events = pending
 
     def _close(self) -> None:
         """End the flight: agents still flying are truncated at the time limit."""

@@ -30,6 +30,8 @@ from coland.controllers.fuzzy.config import FuzzyConfig
 from coland.controllers.glide import GlideConfig
 from coland.controllers.lateral import LateralConfig
 from coland.controllers.pid import PidConfig
+from coland.harness.atmosphere import AtmosphereConfig
+from coland.harness.faults import FaultConfig
 from coland.harness.scenario.validate import validate
 
 
@@ -144,7 +146,9 @@ class Scenario:
     agents: tuple[AgentIC, ...] = field(metadata={"doc": "one [[agents]] table per aircraft"})
     description: str = documented("", doc="one line for titles and manifests")
     aircraft: str = documented("aerosonde_tvc", doc="aircraft under coland/aircraft/")
-    seed: int = ranged(0, 0, 2**32 - 1, doc="seed of every random stream")
+    seed: int = ranged(0, 0, 2**32 - 1,
+                       doc="seed of every random stream (agent i's JSBSim seed derives from it "
+                           "and i: harness/atmosphere.py agent_seed)")
     duration_s: float = ranged(400.0, 0.0, 1e5, lo_open=True, doc="simulated time limit [s]")
     rate_hz: int = ranged(120, 1, 10000, doc="FDM rate [Hz]")
     log_divisor: int = ranged(6, 1, 100000, doc="a telemetry row every log_divisor ticks")
@@ -156,10 +160,17 @@ class Scenario:
     controller: ControllerConfig = documented(default_factory=ControllerConfig,
                                               doc="the controllers")
     limits: Limits = documented(default_factory=Limits, doc="termination limits")
+    atmosphere: AtmosphereConfig = documented(default_factory=AtmosphereConfig,
+                                              doc="wind, turbulence and gusts (JSBSim's "
+                                                  "models); omitted: still air")
+    faults: tuple[FaultConfig, ...] = documented(default_factory=tuple,
+                                                 doc="actuator faults, one [[faults]] table "
+                                                     "each")
 
     def __post_init__(self) -> None:
-        if isinstance(self.agents, list):  # friendly: a list of agents built in code
-            object.__setattr__(self, "agents", tuple(self.agents))
+        for name in ("agents", "faults"):  # friendly: lists built in code
+            if isinstance(getattr(self, name), list):
+                object.__setattr__(self, name, tuple(getattr(self, name)))
         errors = self.errors()
         if errors:
             raise ScenarioError(f"scenario {self.name!r}: " + "; ".join(errors))
@@ -194,6 +205,9 @@ class Scenario:
                           "(only consensus uses the graph)")
         if self.agents:
             errors += self.coordination.errors(self.agent_ids)
+        errors += self.atmosphere.errors(self.agent_ids)
+        for i, f in enumerate(self.faults):
+            errors += f.errors(f"faults[{i}].", self.agent_ids)
         return errors
 
     @property
