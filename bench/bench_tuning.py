@@ -110,11 +110,13 @@ def main() -> None:
     n = args.paper_pop * args.paper_gens
     print(f"\nprojection of the paper-scale run: {args.paper_pop} x {args.paper_gens} = {n} "
           "evaluations")
+    projected = {}
     for label, names in (("scenario1", ("scenario1",)),
                          ("scenario1+scenario2", ("scenario1", "scenario2"))):
         t = max(sum(t_eval[s] for s in names), t_gen if names == ("scenario1",) else 0.0)
         serial = n * t
         local = serial / speedup
+        projected[label] = (t, local)
         print(f"  {label}: t_eval {t:.3f} s -> 1 core {hms(serial)}, this machine "
               f"({args.workers} workers, measured speedup {speedup:.2f}) {hms(local)} "
               f"(goal <= 10 h: {'met' if local <= 10 * 3600 else 'NOT met'})")
@@ -123,6 +125,11 @@ def main() -> None:
             print(f"      {cores:3d} cores: {hms(barrier):>9} with the generation barrier "
                   f"(T/n = {hms(serial / cores)})")
     print(f"\nload average (1 min) {os.getloadavg()[0]:.2f} at the end")
+    (t1, h1), (t12, h12) = projected["scenario1"], projected["scenario1+scenario2"]
+    print(f"\nfor `coland optimize --help` (coland/cli/tuning.py): a paper-scale run "
+          f"({args.paper_pop} x {args.paper_gens} = {n} evaluations) costs about {hms(h1)} "
+          f"with scenario1 ({t1:.2f} s per evaluation) and {hms(h12)} with both scenarios "
+          f"({t12:.2f} s), {args.workers} workers on this {os.cpu_count()}-core machine")
 
 
 if __name__ == "__main__":

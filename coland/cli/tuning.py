@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -16,55 +19,71 @@ _TELEMETRY = ("pareto", "all", "none")  # tuning.runs.TELEMETRY_MODES (imported 
 
 _TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "pc": 0.9,
            "seed": 0}
+_DEFAULT_SCENARIO = "scenario1"
 
 
 @click.command("optimize")
 @click.option("--scenario", "scenarios", multiple=True, metavar="S",
+              default=(_DEFAULT_SCENARIO,), show_default=True,
               help="Scenario to fly in every evaluation (repeatable; a .toml file or a shipped "
-                   "name). Default: scenario1.")
-@click.option("--pop", type=int, default=None, help="Population size (Table 3: 60).")
-@click.option("--gens", type=int, default=None,
-              help="Generations (Table 3: 1000); with --resume: generations to add "
-                   "(default: what is left of the planned total).")
-@click.option("--seed", type=int, default=None, help="Random seed (default 0).")
-@click.option("--eta-c", "eta_c", type=float, default=None, callback=finite,
-              help="SBX distribution index η_c (Table 3: 15).")
-@click.option("--eta-m", "eta_m", type=float, default=None, callback=finite,
-              help="Polynomial mutation distribution index η_m (Table 3: 15).")
-@click.option("--pm", type=float, default=None, callback=finite,
-              help="Mutation probability per variable (Table 3: 0.10).")
-@click.option("--pc", type=float, default=None, callback=finite,
-              help="Crossover probability per mating (default 0.9; the paper gives none).")
+                   "name).")
+@click.option("--pop", type=int, default=_TABLE3["pop"], show_default=True,
+              help="Population size (Table 3).")
+@click.option("--gens", type=int, default=_TABLE3["gens"], show_default=True,
+              help="Generations (Table 3); with --resume: generations to add (not given: what "
+                   "is left of the planned total).")
+@click.option("--seed", type=int, default=_TABLE3["seed"], show_default=True,
+              help="Random seed.")
+@click.option("--eta-c", "eta_c", type=float, default=_TABLE3["eta_c"], callback=finite,
+              show_default=True, help="SBX distribution index η_c (Table 3).")
+@click.option("--eta-m", "eta_m", type=float, default=_TABLE3["eta_m"], callback=finite,
+              show_default=True, help="Polynomial mutation distribution index η_m (Table 3).")
+@click.option("--pm", type=float, default=_TABLE3["pm"], callback=finite, show_default=True,
+              help="Mutation probability per variable (Table 3).")
+@click.option("--pc", type=float, default=_TABLE3["pc"], callback=finite, show_default=True,
+              help="Crossover probability per mating (the paper gives none; pymoo's default).")
 @click.option("--workers", type=int, default=None,
-              help="Evaluation processes (default: all local cores; results do not depend on "
-                   "it).")
+              show_default=f"all local cores, {os.cpu_count() or 1} here",
+              help="Evaluation processes (results do not depend on it).")
 @click.option("--dask", "dask", metavar="ADDRESS", default=None,
+              show_default="none: local processes",
               help="Evaluate on a Dask distributed cluster: a scheduler address "
                    "(tcp://host:8786; its workers are used, --workers is refused) or 'local' "
                    "(a LocalCluster of --workers processes on 127.0.0.1, closed at exit).")
 @click.option("--out", type=click.Path(path_type=Path), default=None,
-              help="Folder to create (default: runs/<UTC stamp>-optimize).")
+              show_default="runs/<UTC stamp>-optimize",
+              help="Folder to create (or an empty one).")
 @click.option("--resume", "resume_dir", type=click.Path(path_type=Path), default=None,
+              show_default="none: a new run",
               help="Continue the optimisation in this folder from its checkpoint.")
-@click.option("--telemetry", type=click.Choice(_TELEMETRY), default=None,
-              help="Run folders to write: 'pareto' (default) every Pareto member's at the end "
+@click.option("--telemetry", type=click.Choice(_TELEMETRY), default=_TELEMETRY[0],
+              show_default=True,
+              help="Run folders to write: 'pareto' every Pareto member's at the end "
                    "(DIR/pareto/<eval>/<scenario>/), 'all' also every evaluation's as it is "
                    "made (DIR/evals/<eval>/<scenario>/), 'none'. Kept for --resume.")
-@click.option("--no-progress", is_flag=True, help="Do not show the progress bar.")
-def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
-                 seed: int | None, eta_c: float | None, eta_m: float | None, pm: float | None,
-                 pc: float | None, workers: int | None, dask: str | None, out: Path | None,
-                 resume_dir: Path | None, telemetry: str | None, no_progress: bool) -> None:
+@click.option("--no-progress", is_flag=True, default=False, show_default="off: the bar is shown",
+              help="Do not show the progress bar.")
+def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta_c: float,
+                 eta_m: float, pm: float, pc: float, workers: int | None, dask: str | None,
+                 out: Path | None, resume_dir: Path | None, telemetry: str,
+                 no_progress: bool) -> None:
     """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
 
     Writes optimize.json, history.csv (one row per evaluation, appended every generation),
-    checkpoint.pkl (every generation) and, at the end, pareto.csv and the run folders of the
-    Pareto members (what `coland run` writes: DIR/pareto/<eval>/<scenario>/; see --telemetry;
-    re-flown locally, so history.csv does not depend on it) into the folder. Resume with
-    --resume DIR [--gens N]: the result equals an uninterrupted run. With --dask the
-    evaluations run on a Dask cluster; results are the same on every backend. A worker process
-    that dies is survived: its evaluation is retried once, then infeasible ("worker died
-    (twice)").
+    checkpoint.npz (the optimiser's state as data, every generation) and, at the end,
+    pareto.csv and the run folders of the Pareto members (what `coland run` writes:
+    DIR/pareto/<eval>/<scenario>/; see --telemetry; re-flown locally, so history.csv does not
+    depend on it) into the folder. Resume with --resume DIR [--gens N]: the result equals an
+    uninterrupted run, also after Ctrl-C or SIGTERM (the message prints the command) and
+    before the first generation. A resume reads no pickle: folders with only the old
+    checkpoint.pkl are refused. With --dask the evaluations run on a Dask cluster; results are
+    the same on every backend. A worker process that dies is survived: its evaluation is
+    retried once, then infeasible ("worker died (twice)").
+
+    Cost: a paper-scale run (60 × 1000 = 60 000 evaluations of scenario1) takes about 11 h
+    with 2 workers on a 2-core machine: 1.05 s per evaluation, speedup 1.60 (measured by
+    `python bench/bench_tuning.py --pop 16` on the 2-core development machine; both scenarios:
+    2.29 s per evaluation, about 24 h). The time grows as --pop × --gens.
     """
     from coland.harness.scenario import load_scenario
     from coland.records.rundir import default_run_dir
@@ -81,31 +100,32 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
         if dask != "local" and workers is not None:
             raise Fail(f"--workers: cannot be given with --dask {dask} (the cluster's workers "
                         "are used; --workers sizes only --dask local)")
+    folder: Path | None = None
     try:
-        if resume_dir is not None:
-            fixed = {"--scenario": scenarios or None, "--pop": pop, "--seed": seed,
-                     "--eta-c": eta_c, "--eta-m": eta_m, "--pm": pm, "--pc": pc, "--out": out,
-                     "--telemetry": telemetry}
-            given = [k for k, v in fixed.items() if v is not None]
-            if given:
-                raise Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
-                            f"are in {resume_dir / 'optimize.json'})")
-            res = resume(resume_dir, more_gens=gens, workers=workers, dask=dask,
-                         progress=not no_progress)
-        else:
-            v = {k: _TABLE3[k] if val is None else val for k, val in
-                 (("pop", pop), ("gens", gens), ("seed", seed), ("eta_c", eta_c),
-                  ("eta_m", eta_m), ("pm", pm), ("pc", pc))}
-            settings = Settings(pop_size=v["pop"], n_gen=v["gens"], eta_c=v["eta_c"],
-                                eta_m=v["eta_m"], prob_mutation_var=v["pm"],
-                                prob_crossover=v["pc"], seed=v["seed"])
-            _check_settings(settings)
-            scs = [load_scenario(s) for s in (scenarios or ("scenario1",))]
-            folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
-            res = optimize(scs, settings, folder, workers=workers, dask=dask,
-                           progress=not no_progress, telemetry=telemetry or _TELEMETRY[0])
+        with _sigterm_as_interrupt():
+            if resume_dir is not None:
+                given = [f"--{name.replace('_', '-')}" if name != "scenarios" else "--scenario"
+                         for name in ("scenarios", "pop", "seed", "eta_c", "eta_m", "pm", "pc",
+                                      "out", "telemetry") if _given(name)]
+                if given:
+                    raise Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
+                                f"are in {resume_dir / 'optimize.json'})")
+                folder = resume_dir
+                res = resume(resume_dir, more_gens=gens if _given("gens") else None,
+                             workers=workers, dask=dask, progress=not no_progress)
+            else:
+                settings = Settings(pop_size=pop, n_gen=gens, eta_c=eta_c, eta_m=eta_m,
+                                    prob_mutation_var=pm, prob_crossover=pc, seed=seed)
+                _check_settings(settings)
+                scs = [load_scenario(s) for s in scenarios]
+                folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
+                res = optimize(scs, settings, folder, workers=workers, dask=dask,
+                               progress=not no_progress, telemetry=telemetry)
     except (ScenarioError, OptimizeError) as exc:
         raise Fail(str(exc)) from None
+    except KeyboardInterrupt as exc:
+        click.echo(_interrupted(folder, workers, dask, exc), err=True)
+        raise click.exceptions.Exit(143 if isinstance(exc, Terminated) else 130) from None
     feasible = int(res.pareto["feasible"].sum()) if len(res.pareto) else 0
     click.echo(f"optimize folder: {res.out}")
     click.echo(f"generations {res.generations}, evaluations {res.n_eval}, pareto.csv "
@@ -115,6 +135,60 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int | None, gens: int | None,
         _echo_runs(res.eval_runs, "evaluation run folders")
     if res.pareto_runs is not None:
         _echo_runs(res.pareto_runs, "pareto run folders")
+
+
+def _given(name: str) -> bool:
+    """Whether option ``name`` of the running command was given (not its default)."""
+    from click.core import ParameterSource
+
+    source = click.get_current_context().get_parameter_source(name)
+    return source is not None and source != ParameterSource.DEFAULT
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during ``coland optimize``, raised like Ctrl-C so that the same clean stop runs
+    (evaluations terminated, backend closed, partial run folders removed); exit 143."""
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While the block runs (in the main thread), SIGTERM raises :class:`Terminated`."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Terminated(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupted(folder: Path | None, workers: int | None, dask: str | None,
+                 exc: BaseException) -> str:
+    """The one line after Ctrl-C / SIGTERM: what is kept and the command that continues."""
+    import json
+
+    from coland.tuning.optimize import resume_command
+
+    what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+    state_file = folder / "optimize.json" if folder is not None else None
+    if state_file is None or not state_file.is_file():
+        return f"coland: {what}; no optimisation folder was written"
+    try:
+        state = json.loads(state_file.read_text(encoding="utf-8"))
+        done, target = int(state["generations_done"]), int(state["target_generations"])
+        progress = f"{done} of {target} generation(s) done"
+    except (OSError, ValueError, KeyError, TypeError):
+        progress = "its completed generations are kept"
+    return (f"coland: {what}: {folder}: {progress}; continue with "
+            f"`{resume_command(folder, workers=workers, dask=dask)}`")
 
 
 def _echo_runs(report: Any, label: str) -> None:

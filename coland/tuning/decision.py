@@ -324,15 +324,22 @@ def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[s
     names = [s.get("name") for s in run.state.get("scenarios", []) if isinstance(s, dict)]
     wall = pd.to_numeric(run.history.get("wall_s"), errors="coerce") \
         if "wall_s" in run.history else pd.Series(dtype=float)
+    # the straight run that makes this history: --gens is the generations done (a resumed run
+    # equals a straight one of its total), the other settings as recorded
+    given = {**settings, "n_gen": run.generations}
+    options = (("pop", "pop_size"), ("gens", "n_gen"), ("seed", "seed"), ("eta-c", "eta_c"),
+               ("eta-m", "eta_m"), ("pm", "prob_mutation_var"), ("pc", "prob_crossover"))
+    planned = run.state.get("target_generations", settings.get("n_gen"))
     return {
         "command": command,
         "optimize_command": " ".join(
             ["coland optimize"] + [f"--scenario {n}" for n in names]
-            + [f"--{k} {settings[v]}" for k, v in (("pop", "pop_size"), ("gens", "n_gen"),
-                                                  ("seed", "seed")) if v in settings]),
+            + [f"--{k} {given[v]}" for k, v in options if v in given]),
         "optimisation_folder": run.folder.name,  # a name, never a path of this machine
         "budget": {"pop_size": settings.get("pop_size"), "generations": run.generations,
-                   "planned_generations": settings.get("n_gen"),
+                   "planned_generations": planned,
+                   "calls": len(run.state["calls"]) if isinstance(run.state.get("calls"),
+                                                                  list) else None,
                    "n_evaluations": len(run.history),
                    "evaluation_cpu_h": round(float(wall.sum()) / 3600.0, 3),
                    "started_utc": run.state.get("created_utc")},
