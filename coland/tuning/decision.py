@@ -151,6 +151,12 @@ def load_run(folder: str | Path) -> OptimisationRun:
         raise DecisionError(f"{d}: no such optimisation folder")
     hist_path = d / HISTORY
     if not hist_path.is_file():
+        if (d / STATE).is_file():
+            import shlex
+
+            raise DecisionError(f"{d}: no {HISTORY} yet (the optimisation stopped before its "
+                                "first generation); continue it with `coland optimize "
+                                f"--resume {shlex.quote(str(d))}`")
         raise DecisionError(f"{d}: no {HISTORY} (not a coland optimisation folder, or it "
                             "stopped before its first generation)")
     try:

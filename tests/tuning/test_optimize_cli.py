@@ -183,6 +183,10 @@ def test_an_interrupt_prints_the_resume_command_and_it_loses_nothing(
                    f"with `{command}`\n")
     code, _, err = _entry(args, capsys)
     assert code == 2 and f"continue it with `coland optimize --resume {out}`" in err, err
+    if done == 0:
+        code, _, err = _entry(["pareto", str(out)], capsys)
+        assert code == 2 and err.count("\n") == 1, err
+        assert f"continue it with `coland optimize --resume {out}`" in err, err
     code, stdout, err = _entry(shlex.split(command)[1:] + ["--no-progress"], capsys)
     assert code == 0, err
     assert "generations 2, evaluations 8" in stdout
