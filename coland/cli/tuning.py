@@ -82,8 +82,9 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
 
     Cost: a paper-scale run (60 × 1000 = 60 000 evaluations of scenario1) takes about 11 h
     with 2 workers on a 2-core machine: 1.05 s per evaluation, speedup 1.60 (measured by
-    `python bench/bench_tuning.py --pop 16` on the 2-core development machine; both scenarios:
-    2.29 s per evaluation, about 24 h). The time grows as --pop × --gens.
+    `python bench/bench_tuning.py --pop 16` on the 2-core development machine, the fastest of
+    four runs while it was shared; earlier, alone: 0.80 s, 6.95 h); both scenarios: 2.29 s per
+    evaluation, about 24 h. The time grows as --pop × --gens.
     """
     from coland.harness.scenario import load_scenario
     from coland.records.rundir import default_run_dir
