@@ -11,7 +11,7 @@ headwind). The speed at height h (the agent's CG height above the runway, clippe
 
 * ``log`` (the default), MIL-F-8785C §3.7.3.3 / MIL-HDBK-1797:
   V(h) = V_ref · ln(h / z0) / ln(h_ref / z0) for h > z0, 0 below, with the surface roughness
-  z0 = ``roughness_m`` (0.15 ft = 0.0457 m for approach and landing, "Category C");
+  z0 = ``roughness_m`` (0.15 ft = 0.04572 m for approach and landing, "Category C");
 * ``power``: V(h) = V_ref · (h / h_ref)^p, p = ``power_exponent`` (1/7: neutral air over open
   ground);
 * ``uniform``: V(h) = V_ref.
@@ -49,9 +49,11 @@ with the integrator frozen at 100 m and 46 m/s, 30 kt: σ_w = 1.55 m/s (formula 
 ``simulation/randomseed``; every agent gets its own seed (:func:`agent_seed`), so agents fly
 independent turbulence. JSBSim does *not* re-seed on ``reset_to_initial_conditions`` (the stream
 continues: measured), so the harness writes the seed before every reset; a reused FDM then draws
-the same numbers as a fresh one. The turbulence settings are written between the reset and
-``run_ic`` (``run_ic`` itself runs the wind model once and draws from the stream), on fresh and
-reused FDMs alike; JSBSim's ``FGWinds::InitModel`` clears the filter states at the reset.
+the same numbers as a fresh one. The turbulence is switched on after ``run_ic``, on fresh and
+reused FDMs alike, and back off (JSBSim's defaults restored) before the next reset: ``run_ic``
+runs the wind model once with a zero time step, which draws from the stream and, for Tustin,
+puts NaN into the filter for good (tan(0) in its coefficients; measured). JSBSim's
+``FGWinds::InitModel`` clears the filter states at the reset.
 
 **Gusts** (``[[atmosphere.gusts]]``): JSBSim's (1 − cos) gust, ``atmosphere/cosine-gust/*``:
 a ramp (1 − cos(π t / startup))/2 to ``magnitude_mps`` along the direction (x, y, z) in the
@@ -92,10 +94,6 @@ PRESETS: dict[str, tuple[float, int]] = {"light": (15.0, 3), "moderate": (30.0, 
 TURB_TYPE = {"milspec": 3, "tustin": 4}
 #: ``atmosphere/cosine-gust/frame`` of each frame (JSBSim's FGWinds::eGustFrame)
 GUST_FRAME = {"body": 1, "wind": 2, "local": 3}
-#: what a fresh FGFDMExec holds (FGWinds' constructor): restored on a reused one
-TURB_OFF = {"atmosphere/turb-type": 3.0,
-            "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps": 0.0,
-            "atmosphere/turbulence/milspec/severity": 0.0}
 _SEED_MASK = 0x7FFFFFFF  # JSBSim's seed is a C int: 2**31 and above wrap (measured: -2**31)
 
 
@@ -130,7 +128,7 @@ class WindConfig:
     reference_height_m: float = ranged(6.096, 0.1, 1000.0,
                                        doc="height at which speed_mps blows (20 ft, "
                                            "MIL-F-8785C's W20) [m]")
-    roughness_m: float = ranged(0.0457, 1e-4, 1.0,
+    roughness_m: float = ranged(0.04572, 1e-4, 1.0,
                                 doc="log profile: surface roughness z0 (MIL-F-8785C: 0.15 ft "
                                     "for approach and landing, 2 ft otherwise) [m]")
     power_exponent: float = ranged(1.0 / 7.0, 0.0, 1.0,
@@ -321,9 +319,9 @@ class Atmosphere:
         n, e = self.cfg.wind.ned_at(altitude_m)
         return {"wind_north_mps": float(n), "wind_east_mps": float(e)}
 
-    def before_ic(self, ac: Aircraft) -> None:
-        """Turbulence settings, written after the reset and before ``run_ic`` (see the module
-        note on seeds). Still air writes nothing; a reused FDM has its settings restored."""
+    def after_ic(self, ac: Aircraft) -> None:
+        """Turbulence settings, written after ``run_ic`` (see the module note on seeds). Still
+        air writes nothing; a reused FDM has had JSBSim's defaults restored at its reset."""
         if not self.turbulent:
             return
         t = self.cfg.turbulence

@@ -214,13 +214,13 @@ class Aircraft:
 
     def reset(self, ic_key: tuple, ic: dict[str, float], x0_m: float, y0_m: float,
               trim_commands: np.ndarray, seed: int,
-              before_ic: Callable[[Aircraft], None] | None = None) -> None:
+              after_ic: Callable[[Aircraft], None] | None = None) -> None:
         """Start a run: IC ``ic`` (kwargs of :func:`write_ic`), surfaces at ``trim_commands``.
 
         ``ic_key`` identifies the IC; the same key reuses the FGFDMExec, another builds a new one.
         ``seed`` is written to ``simulation/randomseed`` before JSBSim's reset (which does not
-        re-seed). ``before_ic(self)`` runs after the reset, before ``run_ic`` (the turbulence
-        settings: ``run_ic`` already draws from the random stream).
+        re-seed). ``after_ic(self)`` runs after ``run_ic`` (the turbulence settings: JSBSim's
+        Tustin turbulence, on during ``run_ic``'s zero time step, turns NaN).
         """
         if self._fdm is not None and ic_key == self._ic_key:
             self._restore()
@@ -244,11 +244,11 @@ class Aircraft:
         fdm["fcs/elevator-trim-rad"] = float(trim_commands[sig.ELEVATOR])
         fdm["fcs/tvc-trim-rad"] = float(trim_commands[sig.TVC])
         fdm["propulsion/engine[0]/set-running"] = 1
-        if before_ic is not None:
-            before_ic(self)
         fdm.set_trim_status(True)
         fdm.run_ic()
         fdm.set_trim_status(False)
+        if after_ic is not None:
+            after_ic(self)
         self._offset[sig.X_] = x0_m
         self._offset[sig.Y_] = y0_m
 

@@ -143,7 +143,7 @@ class Fleet:
                       **air.ic_wind(a.altitude_m))
             key = (self.dt_s, *sorted(ic.items()))
             ag.reset(key, ic, a.x_m, a.lane_offset_m, T[i], agent_seed(scenario.seed, i),
-                     before_ic=air.before_ic)
+                     after_ic=air.after_ic)
         return T, trims
 
 

@@ -3,9 +3,10 @@
 The fully resolved scenario (every field of every component, defaults included), where it came
 from (``scenario1.v1``, a file, Python), the fuzzy parameter vector with the name of the shipped
 set it came from and its content hash, the aircraft file with its hash, the versions of coland,
-JSBSim, numpy, pandas and Python, the git commit, the wall time and each agent's outcome and trim
-point. :func:`scenario_of_manifest` reads the scenario back; flown again at the same code version
-it gives byte-identical telemetry (``tests/harness/test_refly.py``).
+JSBSim, numpy, pandas and Python, the git commit, the wall time, each agent's outcome and trim
+point, and every actuator fault with the tick and time it struck (``faults``).
+:func:`scenario_of_manifest` reads the scenario back; flown again at the same code version it
+gives byte-identical telemetry (``tests/harness/test_refly.py``).
 """
 
 from __future__ import annotations
@@ -59,7 +60,16 @@ def build_manifest(sc: Scenario, outcome: Outcome, wall_s: float,
         "end_time_s": {a: t * sc.dt_s for a, t in zip(sc.agent_ids, outcome.end_tick,
                                                        strict=True)},
         "trim": {a: tp._asdict() for a, tp in zip(sc.agent_ids, outcome.trims, strict=True)},
+        "faults": _faults(sc, outcome),
     }
+
+
+def _faults(sc: Scenario, outcome: Outcome) -> list[dict[str, Any]]:
+    """Every ``[[faults]]`` entry with the tick and time it struck (None: it never struck)."""
+    ticks = outcome.fault_ticks or [None] * len(sc.faults)
+    return [{"agent": f.agent, "actuator": f.actuator, "kind": f.kind, "struck_tick": t,
+             "struck_time_s": None if t is None else t * sc.dt_s}
+            for f, t in zip(sc.faults, ticks, strict=True)]
 
 
 def _names() -> tuple[str, ...]:

@@ -16,6 +16,7 @@ import pytest
 from coland.api import run_scenario
 from coland.controllers import signals as sig
 from coland.controllers.coordination import CoordinationConfig
+from coland.harness.atmosphere import AtmosphereConfig, TurbulenceConfig, WindConfig
 from coland.harness.scenario import Limits, load_scenario
 from coland.harness.simulator import Fleet, Simulator
 from coland.records.telemetry_csv import write_csv
@@ -107,8 +108,15 @@ def test_agent_flies_the_same_alone_or_with_others():
     pd.testing.assert_frame_equal(a3, a1, check_exact=True, obj="A3 alone vs in the fleet")
 
 
-def test_same_scenario_twice_gives_byte_identical_telemetry(tmp_path):
-    sc = load_scenario("scenario1").replace(duration_s=15.0)
+TURBULENT = AtmosphereConfig(turbulence=TurbulenceConfig(model="milspec", intensity="severe"),
+                             wind=WindConfig(speed_mps=6.0, from_deg=20.0))
+
+
+@pytest.mark.parametrize("atmosphere", [AtmosphereConfig(), TURBULENT], ids=["still", "turbulent"])
+def test_same_scenario_twice_gives_byte_identical_telemetry(tmp_path, atmosphere):
+    """Also in turbulence and sheared wind: JSBSim does not re-seed at a reset, so the harness
+    writes every agent's seed before it (harness/atmosphere.py)."""
+    sc = load_scenario("scenario1").replace(duration_s=15.0, atmosphere=atmosphere)
     fleet = Fleet(sc.aircraft, len(sc.agents), sc.dt_s)
     paths = []
     for k, f in enumerate([fleet, fleet, None]):  # reused fleet twice, then a fresh one
