@@ -42,8 +42,12 @@ severe are the 10⁻², 10⁻³ and 10⁻⁵ curves). Below 1000 ft JSBSim takes
 σ_u = σ_v = σ_w / (0.177 + 0.000823 h)^0.4 (h in ft, **above sea level**: JSBSim passes the
 altitude ASL, so a runway elevation raises the turbulence's height), from 1000 to 2000 ft it
 blends to the severity table, above 2000 ft the table alone; severity 0 turns it off. Measured
-with the integrator frozen at 100 m and 46 m/s, 30 kt: σ_w = 1.55 m/s (formula 1.543),
-σ_u = 2.03 m/s over 600 s (formula 2.13; τ_u ≈ 5.7 s, so that estimate's standard error is ≈ 7 %).
+on a standalone FDM frozen at 200 m and 46 m/s (± one standard error, from the series'
+autocorrelation; ``tests/harness/test_atmosphere.py``): Milspec σ_w = 0.763 ± 0.010 / 2.289 ±
+0.031 m/s for light / severe over 6000 s (0.1 W20 = 0.772 / 2.315), 1.542 ± 0.029 moderate over
+3000 s (1.543), σ_u = 1.83 ± 0.07 (formula 1.76); Tustin moderate σ_w = 1.524 ± 0.023. Agents
+flown by the harness (12 × 90 s from 260 m) see σ_w = 0.779 ± 0.022, 2.333 ± 0.068 (Milspec light,
+severe) and 1.553 ± 0.050 (Tustin moderate).
 
 **Seeds.** JSBSim draws the turbulence from its FDM's generator, seeded by
 ``simulation/randomseed``; every agent gets its own seed (:func:`agent_seed`), so agents fly
