@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -61,12 +62,14 @@ _DEFAULT_SCENARIO = "scenario1"
               help="Run folders to write: 'pareto' every Pareto member's at the end "
                    "(DIR/pareto/<eval>/<scenario>/), 'all' also every evaluation's as it is "
                    "made (DIR/evals/<eval>/<scenario>/), 'none'. Kept for --resume.")
-@click.option("--no-progress", is_flag=True, default=False, show_default="off: the bar is shown",
-              help="Do not show the progress bar.")
+@click.option("--progress/--no-progress", "progress", default=None,
+              show_default="on a terminal only",
+              help="Show the progress bar (default: only when stderr is a terminal, so logs of "
+                   "batch jobs stay clean).")
 def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta_c: float,
                  eta_m: float, pm: float, pc: float, workers: int | None, dask: str | None,
                  out: Path | None, resume_dir: Path | None, telemetry: str,
-                 no_progress: bool) -> None:
+                 progress: bool | None) -> None:
     """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
 
     Writes optimize.json, history.csv (one row per evaluation, appended every generation),
@@ -113,7 +116,7 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                                 f"are in {resume_dir / 'optimize.json'})")
                 folder = resume_dir
                 res = resume(resume_dir, more_gens=gens if _given("gens") else None,
-                             workers=workers, dask=dask, progress=not no_progress)
+                             workers=workers, dask=dask, progress=_show(progress))
             else:
                 settings = Settings(pop_size=pop, n_gen=gens, eta_c=eta_c, eta_m=eta_m,
                                     prob_mutation_var=pm, prob_crossover=pc, seed=seed)
@@ -121,7 +124,7 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                 scs = [load_scenario(s) for s in scenarios]
                 folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
                 res = optimize(scs, settings, folder, workers=workers, dask=dask,
-                               progress=not no_progress, telemetry=telemetry)
+                               progress=_show(progress), telemetry=telemetry)
     except (ScenarioError, OptimizeError) as exc:
         raise Fail(str(exc)) from None
     except KeyboardInterrupt as exc:
@@ -236,9 +239,11 @@ _PARETO_METHODS = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")  # d
               help="Do not (re)write the members' run folders in DIR/pareto.")
 @click.option("--workers", type=int, default=None,
               help="Processes writing the run folders (default: all local cores).")
-@click.option("--no-progress", is_flag=True, help="Do not show the progress bar.")
+@click.option("--progress/--no-progress", "progress", default=None,
+              help="Show the progress bar (default: only when stderr is a terminal).")
 def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float, float],
-               out: Path | None, no_runs: bool, workers: int | None, no_progress: bool) -> None:
+               out: Path | None, no_runs: bool, workers: int | None,
+               progress: bool | None) -> None:
     """Print the Pareto front of the optimisation in DIR and draw DIR/pareto.png (Figure 2).
 
     The front is recomputed from history.csv (non-dominated feasible evaluations). With
@@ -285,7 +290,7 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
         raise Fail(f"{png}: cannot write: {exc}") from None
     click.echo(f"wrote {png}")
     if not no_runs:
-        _pareto_runs(run, workers, not no_progress)
+        _pareto_runs(run, workers, _show(progress))
     if decision is None:
         return
     for ck in decision.checks:
@@ -311,6 +316,11 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
                + (f", fallback {decision.fallback}" if decision.fallback else ""))
     click.echo(f"wrote {path}")
 
+
+
+def _show(progress: bool | None) -> bool:
+    """Whether to show a progress bar: as asked, else only on a terminal."""
+    return sys.stderr.isatty() if progress is None else progress
 
 
 def _pareto_runs(run: Any, workers: int | None, progress: bool) -> None:
