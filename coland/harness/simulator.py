@@ -299,6 +299,9 @@ class Simulator:
         self._gust_ticks: list[list[int | None]] = [[None] * n for _ in sc.atmosphere.gusts]
         self._tick = 0
         self._closed = False
+        self._cdiv, self._ldiv = sc.controller.rate_divisor, sc.log_divisor
+        self._dt, self._n_ticks = sc.dt_s, sc.n_ticks
+        self._max_sink = sc.limits.max_sink_rate_mps
         return self._result()
 
     def step(self) -> StepResult:
@@ -320,10 +323,15 @@ class Simulator:
         return self._result()
 
     def run(self) -> Outcome:
-        """Reset, step to the end and return the outcome."""
-        res = self.reset()
-        while not res.done:
-            res = self.step()
+        """Reset, fly to the end and return the outcome (the same ticks as stepping to the end,
+        without a StepResult per controller period)."""
+        self.reset()
+        advance = self._advance
+        tick, n_ticks = 0, self.scenario.n_ticks
+        while not advance(tick) and tick < n_ticks:
+            tick += 1
+        self._tick = tick + 1
+        self._close()
         return self.outcome()
 
     # -- results ----------------------------------------------------------------------------
@@ -386,9 +394,8 @@ class Simulator:
 
     def _advance(self, tick: int) -> bool:
         """One FDM tick; True when the flight is over (no agent left, or the time limit)."""
-        sc = self.scenario
         agents = self.fleet.agents
-        cdiv, ldiv, dt = sc.controller.rate_divisor, sc.log_divisor, sc.dt_s
+        cdiv, ldiv, dt, n_ticks = self._cdiv, self._ldiv, self._dt, self._n_ticks
         X, XE, active, rec = self._X, self._XE, self._active, self._rec
         if tick % cdiv == 0:
             self._io.read_state(X)
@@ -416,13 +423,13 @@ class Simulator:
                 struck.tick()
             self._jams = [j for j in self._jams if j.jamming]
         io = self._io
-        if rec is not None and tick % ldiv == 0 and tick < sc.n_ticks:  # last row: _finish()
+        if rec is not None and tick % ldiv == 0 and tick < n_ticks:  # last row: _finish()
             if tick % cdiv:
                 io.read_state(X)  # between controller ticks: commands and reference are held
             io.read_extra(XE)
             self._probe()
             rec.add(tick, io.rows, X, XE, self._R, self._G)
-        if tick == sc.n_ticks:
+        if tick == n_ticks:
             return True
         if tick % cdiv == 0:  # agents close to the ground: keep their state of every tick
             self._low = [i for i in active if X[i, sig.H] < NEAR_GROUND_M]
@@ -442,11 +449,11 @@ class Simulator:
                 if near is not None and i in low:
                     # classify on the contact flags, but log and measure the last state before
                     # the wheels touched: after the step the gear force has already acted
-                    reason = classify_contact(self._Xpre[i], XE[i], sc.limits.max_sink_rate_mps)
+                    reason = classify_contact(self._Xpre[i], XE[i], self._max_sink)
                     X[i], XE[i] = self._Xpre[i], self._XEpre[i]
                     self._finish(i, tick, reason, read=False)
                 else:
-                    reason = classify_contact(X[i], XE[i], sc.limits.max_sink_rate_mps)
+                    reason = classify_contact(X[i], XE[i], self._max_sink)
                     self._finish(i, tick + 1, reason, read=False)
                 active.remove(i)
             if not active:
