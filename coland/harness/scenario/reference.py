@@ -83,12 +83,14 @@ def _tables(cls: type, path: str) -> list[tuple[str, type]]:
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
         tp = hints[f.name]
-        args = [a for a in typing.get_args(tp) if a is not type(None)] or [tp]
-        inner = args[0]
+        inner = tp
+        if typing.get_origin(tp) in (types.UnionType, typing.Union):  # Optional[...]
+            inner = [a for a in typing.get_args(tp) if a is not type(None)][0]
         if typing.get_origin(inner) is tuple:
             inner = typing.get_args(inner)[0]
             if dataclasses.is_dataclass(inner):
-                out += _tables(inner, f"[[{f.name}]]")  # an array of tables
+                name = f"{path.strip('[]')}.{f.name}" if path else f.name
+                out += _tables(inner, f"[[{name}]]")  # an array of tables
             continue
         if dataclasses.is_dataclass(inner):
             out += _tables(inner, f"[{path.strip('[]') + '.' if path else ''}{f.name}]")
