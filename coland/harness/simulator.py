@@ -37,11 +37,11 @@ import pandas as pd
 
 from coland.controllers import signals as sig
 from coland.controllers.base import Controller, clip_kernel
-from coland.controllers.trim_schedule import TrimSchedule
-from coland.harness.atmosphere import Atmosphere, agent_seed
+from coland.harness.atmosphere import Atmosphere
 from coland.harness.faults import COMMAND_COLUMN, Struck
-from coland.harness.fdm import EXTRA, Aircraft, BatchIO, aircraft_file
-from coland.harness.scenario import Scenario, ScenarioError
+from coland.harness.fdm import EXTRA, BatchIO
+from coland.harness.fleet import Fleet, trim_schedule
+from coland.harness.scenario import Scenario
 from coland.harness.stack import Stack, build_stack
 from coland.harness.telemetry import Recorder, TelemetryLog
 from coland.harness.termination import (
@@ -52,7 +52,7 @@ from coland.harness.termination import (
     envelope_arrays,
     envelope_kernel,
 )
-from coland.harness.trim import TrimPoint, trim_point
+from coland.harness.trim import TrimPoint
 
 
 @dataclass
@@ -89,62 +89,6 @@ class StepResult:
     def done(self) -> bool:
         """Whether every agent's flight has ended."""
         return bool(np.all(self.terminated | self.truncated))
-
-
-class Fleet:
-    """The agents' FDMs, created once and reset for every run (bit-identical reruns)."""
-
-    def __init__(self, aircraft: str, n_agents: int, dt_s: float) -> None:
-        self.aircraft = aircraft
-        self.dt_s = dt_s
-        self.agents = [Aircraft(aircraft, dt_s) for _ in range(n_agents)]
-
-    def fits(self, scenario: Scenario) -> bool:
-        """Whether these FDMs can fly ``scenario``: same aircraft, agent count and time step."""
-        return (self.aircraft == scenario.aircraft and len(self.agents) == len(scenario.agents)
-                and self.dt_s == scenario.dt_s)
-
-    @classmethod
-    def for_scenario(cls, scenario: Scenario, reuse: Fleet | None = None) -> Fleet:
-        """``reuse`` when it fits ``scenario``, else new FDMs.
-
-        Raises:
-            ScenarioError: the scenario's aircraft has no definition (one line).
-        """
-        if reuse is not None and reuse.fits(scenario):
-            return reuse
-        try:
-            aircraft_file(scenario.aircraft)  # an unknown aircraft fails here, in one line
-            return cls(scenario.aircraft, len(scenario.agents), scenario.dt_s)
-        except ValueError as exc:
-            raise ScenarioError(f"scenario {scenario.name!r}: aircraft: {exc}") from None
-
-    def reset(self, scenario: Scenario) -> tuple[np.ndarray, list[TrimPoint]]:
-        """Put every agent at its IC with the trim commands; return (trim matrix, trim points).
-
-        Each agent's controls start at JSBSim's trim for its IC's height, speed and flight-path
-        angle (γ = θ − α); TVC trim is 0. Agent i's random stream (JSBSim's turbulence) is
-        seeded with ``agent_seed(scenario.seed, i)`` (:func:`coland.harness.atmosphere.agent_seed`),
-        so every agent flies its own turbulence; the wind at the start height goes into the IC.
-        """
-        trims: list[TrimPoint] = []
-        T = np.zeros((len(scenario.agents), len(sig.CMD)))
-        air = Atmosphere(scenario.atmosphere)
-        for i, (ag, a) in enumerate(zip(self.agents, scenario.agents, strict=True)):
-            tp = trim_point(self.aircraft, a.altitude_m, a.speed_mps, a.gamma_deg,
-                            scenario.ground_elevation_m)
-            trims.append(tp)
-            T[i, sig.ELEVATOR] = tp.elevator_rad
-            T[i, sig.THROTTLE] = tp.throttle
-            ic = dict(altitude_m=a.altitude_m, ground_elevation_m=scenario.ground_elevation_m,
-                      speed_mps=a.speed_mps, alpha_deg=a.alpha_deg, theta_deg=a.theta_deg,
-                      beta_deg=a.beta_deg, phi_deg=a.phi_deg, psi_deg=a.psi_deg,
-                      p_degps=a.p_degps, q_degps=a.q_degps, r_degps=a.r_degps,
-                      **air.ic_wind(a.altitude_m))
-            key = (self.dt_s, *sorted(ic.items()))
-            ag.reset(key, ic, a.x_m, a.lane_offset_m, T[i], agent_seed(scenario.seed, i),
-                     after_ic=air.after_ic)
-        return T, trims
 
 
 @dataclass(frozen=True)
@@ -195,37 +139,6 @@ def _probes(controllers: Sequence[Controller]) -> tuple[list[tuple[Controller, i
 
 
 NEAR_GROUND_M = 3.0  # below this CG height the state is kept at every tick (touchdown row)
-SCHEDULE_STEP_M = 25.0
-SCHEDULE_MIN_M = 2.0
-
-
-def trim_schedule(sc: Scenario) -> TrimSchedule:
-    """JSBSim trim at about every 25 m from 2 m up to each agent's IC height (its speed and γ).
-
-    The top point is the IC height itself, so at the start the schedule equals the IC trim.
-    Trim points are cached per process: a fleet that flies the same scenario again pays once.
-    """
-    n = len(sc.agents)
-    counts = [max(2, math.ceil((a.altitude_m - SCHEDULE_MIN_M) / SCHEDULE_STEP_M) + 1)
-              for a in sc.agents]
-    kmax = max(counts)
-    lo = np.full(n, SCHEDULE_MIN_M)
-    step = np.zeros(n)
-    de = np.zeros((n, kmax))
-    al = np.zeros((n, kmax))
-    for i, (a, k) in enumerate(zip(sc.agents, counts, strict=True)):
-        lo[i] = min(SCHEDULE_MIN_M, a.altitude_m)
-        step[i] = (a.altitude_m - lo[i]) / (k - 1) if a.altitude_m > lo[i] else 1.0
-        for j in range(k):
-            h = a.altitude_m if j == k - 1 else lo[i] + step[i] * j
-            tp = trim_point(sc.aircraft, float(h), a.speed_mps, a.gamma_deg,
-                            sc.ground_elevation_m)
-            de[i, j], al[i, j] = tp.elevator_rad, math.radians(tp.alpha_deg)
-        de[i, k:], al[i, k:] = de[i, k - 1], al[i, k - 1]
-    return TrimSchedule(lo_m=lo, step_m=step, count=np.array(counts, dtype=np.int64),
-                        elevator_rad=de, alpha_rad=al)
-
-
 class Simulator:
     """One scenario's flight, stepped one controller period at a time.
 
