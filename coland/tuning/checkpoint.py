@@ -36,17 +36,17 @@ done, counters, the generator's state, the settings the population was bred with
 of the individuals' data; the other members are the arrays (``pop_X`` …, ``data_<key>`` with a
 ``has_<key>`` mask).
 
-:func:`load` reads ``optimize.json`` and the checkpoint for a resume and checks both; the
-algorithm is rebuilt from the settings and the state put into it (:func:`restore`). A folder
-that stopped before its first generation has no checkpoint: it resumes from generation 0, which
-is a fresh start with its seed. The history rows the resume keeps are those of generations up to
-the checkpoint; ``state["n_eval"]`` is their count (rows written after it, before a kill, are
-re-flown identically: :func:`.history.truncate_history`).
+:func:`coland.tuning.resume_state.load` reads ``optimize.json`` and the checkpoint for a
+resume and checks both; the algorithm is rebuilt from the settings and the state put into it
+(:func:`restore`). A folder that stopped before its first generation has no checkpoint: it
+resumes from generation 0, which is a fresh start with its seed. The history rows the resume
+keeps are those of generations up to the checkpoint; ``state["n_eval"]`` is their count (rows
+written after it, before a kill, are re-flown identically: :func:`.history.truncate_history`).
 
 Older folders hold ``checkpoint.pkl`` (:data:`LEGACY_CHECKPOINT`), the pickled algorithm. It is
-never read on resume (unpickling runs whatever code the file names); :func:`load` refuses it in
-one line. The owner of such a folder can convert it once, knowingly, with
-``python -m coland.tuning.checkpoint convert DIR`` (:func:`convert_pickle`, which does unpickle
+never read on resume (unpickling runs whatever code the file names); ``resume_state.load``
+refuses it in one line. The owner of such a folder can convert it once, knowingly, with
+``python -m coland.tuning.legacy convert DIR`` (``legacy.convert_pickle``, which does unpickle
 it; classes of the ``coland.harness.tuning`` layout load as the current ones,
 :data:`MOVED_MODULES`).
 """
@@ -55,8 +55,6 @@ from __future__ import annotations
 
 import io
 import json
-import pickle
-import sys
 import time
 import zipfile
 from collections.abc import Mapping
@@ -69,7 +67,6 @@ from pymoo.core.individual import Individual
 from pymoo.core.population import Population
 
 from coland.records.files import write_bytes_atomic
-from coland.tuning.history import HISTORY, STATE, count_rows
 
 CHECKPOINT = "checkpoint.npz"
 LEGACY_CHECKPOINT = "checkpoint.pkl"
@@ -277,14 +274,14 @@ def read_checkpoint(path: str | Path) -> Checkpoint:
     return ck
 
 
-def _int(v: Any, lo: int) -> bool:
+def is_int(v: Any, lo: int) -> bool:
     return isinstance(v, int) and not isinstance(v, bool) and v >= lo
 
 
 def _problems(ck: Checkpoint) -> str | None:
     """What is wrong with a checkpoint's members, or None."""
     m, a = ck.meta, ck.arrays
-    if not _int(m.get("generations_done"), 0) or not _int(m.get("n_eval"), 0):
+    if not is_int(m.get("generations_done"), 0) or not is_int(m.get("n_eval"), 0):
         return "generations_done and n_eval: expected integers >= 0"
     if not isinstance(m.get("is_initialized"), bool):
         return "is_initialized: expected true or false"
@@ -299,7 +296,7 @@ def _problems(ck: Checkpoint) -> str | None:
     if not m["is_initialized"]:
         return None if m["generations_done"] == 0 and not a else \
             "an uninitialised algorithm with a population or generations"
-    if not _int(m.get("n_iter"), 2) or m["n_iter"] != m["generations_done"] + 1:
+    if not is_int(m.get("n_iter"), 2) or m["n_iter"] != m["generations_done"] + 1:
         return "n_iter: expected generations_done + 1"
     names = [f"pop_{f}" for f in _FIELDS] + ["pop_CV", "pop_has_CV", "pop_evaluated"]
     for name in names:
@@ -388,137 +385,6 @@ def restore(algorithm: Any, ck: Checkpoint) -> Any:
     return algorithm
 
 
-# --- the folder -------------------------------------------------------------------------------
-
-def legacy_message(folder: Path) -> str:
-    """The one line refusing a pickled checkpoint, with the way out."""
-    pkl = folder / LEGACY_CHECKPOINT
-    return (f"{pkl}: pickled checkpoints are no longer read (loading one runs whatever code "
-            f"it holds); if you wrote this folder yourself, convert it once with `python -m "
-            f"coland.tuning.checkpoint convert {_quote(folder)}` (that does unpickle it), then "
-            "resume; otherwise start a new run with the same settings (it reproduces the same "
-            "history)")
-
-
-def _quote(p: Path) -> str:
-    import shlex
-
-    return shlex.quote(str(p))
-
-
-def read_state(folder: Path) -> dict[str, Any]:
-    """``optimize.json`` of ``folder``, checked: a JSON object of format ``coland-optimize``
-    with settings, scenarios and integer progress.
-
-    Raises:
-        CheckpointError: Missing, unreadable, not an object, wrong format, bad fields.
-    """
-    st = folder / STATE
-    if not st.is_file():
-        raise CheckpointError(f"{folder}: no {STATE} (not a coland optimisation folder)")
-    try:
-        state = json.loads(st.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CheckpointError(f"{st}: cannot be read as JSON: {exc}") from None
-    if not isinstance(state, dict):
-        raise CheckpointError(f"{st}: expected a JSON object")
-    if state.get("format", STATE_FORMAT) != STATE_FORMAT:
-        raise CheckpointError(f"{st}: format: expected {STATE_FORMAT!r}, got "
-                              f"{state.get('format')!r}")
-    if not isinstance(state.get("settings"), dict):
-        raise CheckpointError(f"{st}: settings: expected an object")
-    if not isinstance(state.get("scenarios"), list) or not state["scenarios"]:
-        raise CheckpointError(f"{st}: scenarios: expected a non-empty list")
-    for key in ("generations_done", "target_generations"):
-        if key in state and not _int(state[key], 0):
-            raise CheckpointError(f"{st}: {key}: expected an integer >= 0, got "
-                                  f"{state[key]!r}")
-    return state
-
-
-def load(folder: Path) -> tuple[dict[str, Any], Checkpoint | None, int]:
-    """The state (``optimize.json``, its progress set from the checkpoint), the checkpoint
-    (None: the run stopped before its first generation) and the generations done of the run
-    in ``folder``. Never unpickles anything.
-
-    Raises:
-        CheckpointError: No folder, no or unreadable state file or checkpoint, a pickled
-            checkpoint only, a checkpoint of other settings.
-    """
-    if not folder.is_dir():
-        raise CheckpointError(f"{folder}: no such optimisation folder")
-    state = read_state(folder)
-    ck_path = folder / CHECKPOINT
-    ck: Checkpoint | None = None
-    if ck_path.is_file():
-        ck = read_checkpoint(ck_path)
-        recorded, current = (breeding(s) for s in (ck.meta.get("settings"),
-                                                    state["settings"]))
-        if recorded is not None and recorded != current:
-            raise CheckpointError(f"{ck_path}: bred with other settings than {folder / STATE}'s "
-                                  f"({recorded} vs {current})")
-        done = ck.generations_done
-    elif (folder / LEGACY_CHECKPOINT).exists():
-        raise CheckpointError(legacy_message(folder))
-    elif state.get("generations_done", 0) == 0:
-        done = 0  # stopped before its first generation: it starts again from its seed
-    else:
-        raise CheckpointError(f"{folder}: no {CHECKPOINT} ({STATE} records "
-                              f"{state['generations_done']} generation(s) done)")
-    state["generations_done"] = done
-    # evaluations up to the checkpoint: the history rows that will be kept
-    n_eval = ck.meta["n_eval"] if ck is not None else 0
-    hist = folder / HISTORY
-    try:
-        have = count_rows(hist, done)
-    except OSError as exc:
-        raise CheckpointError(f"{hist}: cannot be read: {exc.strerror or exc}") from None
-    if have < n_eval:
-        raise CheckpointError(f"{hist}: {have} evaluation(s) up to generation {done}, the "
-                              f"checkpoint counts {n_eval} (the history was cut or edited)")
-    state["n_eval"] = n_eval
-    return state, ck, done
-
-
-# --- converting an old, trusted, pickled checkpoint -------------------------------------------
-
-class _Unpickler(pickle.Unpickler):
-    def find_class(self, module: str, name: str) -> Any:
-        return super().find_class(MOVED_MODULES.get(module, module), name)
-
-
-def convert_pickle(folder: str | Path) -> int:
-    """Convert ``folder``'s ``checkpoint.pkl`` into ``checkpoint.npz`` and delete the pickle.
-    Returns the generations done.
-
-    This **unpickles** the file, which runs whatever code it names: only for a folder you
-    wrote yourself. A resume never calls it.
-
-    Raises:
-        CheckpointError: No pickle, an unreadable one, not a coland checkpoint.
-    """
-    d = Path(folder)
-    pkl = d / LEGACY_CHECKPOINT
-    if not pkl.is_file():
-        raise CheckpointError(f"{pkl}: no such file")
-    state = read_state(d)
-    try:
-        with open(pkl, "rb") as fh:
-            blob = _Unpickler(fh).load()  # noqa: S301 - the owner asked for it, knowingly
-    except Exception as exc:  # noqa: BLE001 - any unreadable pickle
-        raise CheckpointError(f"{pkl}: cannot be loaded: {type(exc).__name__}: {exc}") from None
-    if not isinstance(blob, dict) or blob.get("format") != STATE_FORMAT \
-            or "algorithm" not in blob:
-        raise CheckpointError(f"{pkl}: not a coland optimisation checkpoint")
-    algorithm = blob["algorithm"]
-    try:
-        write_checkpoint(algorithm, d / CHECKPOINT, settings=state["settings"])
-    except (RuntimeError, AttributeError) as exc:
-        raise CheckpointError(f"{pkl}: cannot be converted: {exc}") from None
-    pkl.unlink()
-    return int(algorithm.n_iter - 1)
-
-
 def breeding(settings: Mapping[str, Any] | None) -> dict[str, Any] | None:
     """The settings the population depends on: all but ``n_gen`` (the planned total, which a
     resume may raise; NSGA-II's generations do not depend on it)."""
@@ -533,32 +399,6 @@ def _pymoo_version() -> str:
     return str(pymoo.__version__)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m coland.tuning.checkpoint convert DIR``: :func:`convert_pickle`."""
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 2 or args[0] != "convert":
-        print("usage: python -m coland.tuning.checkpoint convert DIR\n"
-              "  Convert DIR/checkpoint.pkl (an optimisation folder you wrote yourself: this "
-              "unpickles it,\n  which runs the code it names) into DIR/checkpoint.npz for "
-              "`coland optimize --resume DIR`.", file=sys.stderr)
-        return 2
-    try:
-        done = convert_pickle(args[1])
-    except CheckpointError as exc:
-        print(f"coland: error: {exc}", file=sys.stderr)
-        return 2
-    folder = Path(args[1])
-    print(f"{folder / CHECKPOINT}: written ({done} generation(s) done); {LEGACY_CHECKPOINT} "
-          f"removed; continue with `coland optimize --resume {_quote(folder)}`")
-    return 0
-
-
-
 __all__ = ["CHECKPOINT", "FORMAT", "LEGACY_CHECKPOINT", "MOVED_MODULES", "STATE_FORMAT",
            "VERSION", "Checkpoint", "CheckpointError", "algorithm_state", "breeding",
-           "convert_pickle", "legacy_message", "load", "read_checkpoint", "read_state",
-           "restore", "write_checkpoint"]
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+           "read_checkpoint", "restore", "write_checkpoint"]

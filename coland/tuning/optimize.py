@@ -76,7 +76,7 @@ from pymoo.termination.max_gen import MaximumGenerationTermination
 from coland import __version__
 from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
 from coland.records.rundir import creatable_message, write_json
-from coland.tuning import checkpoint
+from coland.tuning import checkpoint, resume_state
 from coland.tuning.algorithm import OptimizeError, Settings, make_algorithm
 from coland.tuning.checkpoint import CHECKPOINT, LEGACY_CHECKPOINT
 from coland.tuning.evaluation import OBJECTIVES
@@ -307,7 +307,7 @@ def load_algorithm(folder: str | Path) -> tuple[dict[str, Any], NSGA2, int]:
     """
     folder = Path(folder)
     try:
-        state, ck, done = checkpoint.load(folder)
+        state, ck, done = resume_state.load(folder)
     except checkpoint.CheckpointError as exc:
         raise OptimizeError(str(exc)) from None
     st = folder / STATE

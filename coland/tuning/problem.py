@@ -17,7 +17,7 @@ evaluating the same rows gives the same ``out`` (but ``wall_s``) whatever the ex
 Checkpoints hold no problem (:mod:`.checkpoint`: a resume rebuilds it from the scenarios in
 ``optimize.json``). Pickled, the problem holds its scenarios only; after unpickling it evaluates
 in this process until an executor is given (:attr:`LandingProblem.executor`). Old pickled
-checkpoints, converted knowingly by their owner (``python -m coland.tuning.checkpoint
+checkpoints, converted knowingly by their owner (``python -m coland.tuning.legacy
 convert``), may hold a problem pickled when it owned its backend (``workers``, ``dask``,
 ``n_eval``, ``_backend``, ``_pending``, ``_pool``): it loads the same way.
 """

@@ -19,6 +19,7 @@ from pymoo.termination.max_gen import MaximumGenerationTermination
 
 from coland.tuning import checkpoint as ck
 from coland.tuning import history as hist
+from coland.tuning import legacy
 from coland.tuning import optimize as opt
 from coland.tuning.algorithm import Settings, make_algorithm
 from coland.tuning.optimize import OptimizeError, load_algorithm, optimize, resume
@@ -163,7 +164,7 @@ def test_a_malicious_pickle_is_never_executed_on_resume(straight, tmp_path, caps
     with pytest.raises(OptimizeError, match="pickled checkpoints are no longer read") as info:
         resume(out, more_gens=1, workers=1, progress=False)
     assert "\n" not in str(info.value)
-    assert "python -m coland.tuning.checkpoint convert" in str(info.value), "the way out"
+    assert "python -m coland.tuning.legacy convert" in str(info.value), "the way out"
     code, _, err = cli_entry(["optimize", "--resume", str(out), "--gens", "1",
                               "--workers", "1", "--no-progress"], capsys)
     assert code == 2 and err.count("\n") == 1, err
@@ -231,7 +232,7 @@ def test_an_old_pickled_checkpoint_converts_for_its_owner_and_resumes_exactly(
         straight, tmp_path, monkeypatch):
     """A checkpoint.pkl of the ``coland.harness.tuning`` layout (its problem pickled under that
     module, with the backend attributes it owned then), converted knowingly with
-    ``python -m coland.tuning.checkpoint convert DIR``, resumes as the run would have."""
+    ``python -m coland.tuning.legacy convert DIR``, resumes as the run would have."""
     from coland.tuning import problem as problem_module
 
     out = tmp_path / "old"
@@ -252,7 +253,7 @@ def test_an_old_pickled_checkpoint_converts_for_its_owner_and_resumes_exactly(
     (out / ck.LEGACY_CHECKPOINT).write_bytes(raw)
     with pytest.raises(OptimizeError, match="no longer read"):
         resume(out, more_gens=1, workers=1, progress=False)
-    assert ck.main(["convert", str(out)]) == 0
+    assert legacy.main(["convert", str(out)]) == 0
     assert not (out / ck.LEGACY_CHECKPOINT).exists() and (out / ck.CHECKPOINT).is_file()
     with np.load(out / ck.CHECKPOINT, allow_pickle=False) as z, \
             np.load(straight.out / ck.CHECKPOINT, allow_pickle=False) as y:
@@ -266,16 +267,16 @@ def test_an_old_pickled_checkpoint_converts_for_its_owner_and_resumes_exactly(
 
 
 def test_convert_without_a_pickle_is_one_line(tmp_path, capsys):
-    assert ck.main(["convert", str(tmp_path)]) == 2
+    assert legacy.main(["convert", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "checkpoint.pkl: no such file" in err
-    assert ck.main([]) == 2
+    assert legacy.main([]) == 2
 
 
 def test_the_conversion_command_runs_as_a_module(tmp_path):
     import subprocess
 
-    res = subprocess.run([sys.executable, "-m", "coland.tuning.checkpoint", "convert",
+    res = subprocess.run([sys.executable, "-m", "coland.tuning.legacy", "convert",
                           str(tmp_path)], capture_output=True, text=True, timeout=120,
                          check=False, env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert res.returncode == 2 and "no such file" in res.stderr
