@@ -56,11 +56,8 @@ that dies is retried once, then its evaluation is infeasible "worker died (twice
 
 from __future__ import annotations
 
-import math
 import os
 import platform
-import sys
-import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
@@ -79,28 +76,24 @@ from coland.records.rundir import creatable_message, write_json
 from coland.tuning import checkpoint, resume_state
 from coland.tuning.algorithm import OptimizeError, Settings, make_algorithm
 from coland.tuning.checkpoint import CHECKPOINT, LEGACY_CHECKPOINT
-from coland.tuning.evaluation import OBJECTIVES
 from coland.tuning.executors import Executor, make_executor
+from coland.tuning.generations import run_generations
 from coland.tuning.history import (
-    F_COLUMNS,
     HISTORY,
     PARETO,
     STATE,
-    append_history,
-    history_frame,
     pareto_front,
     read_history,
     truncate_history,
     write_table,
 )
-from coland.tuning.problem import LandingProblem, population_evaluations
+from coland.tuning.problem import LandingProblem
 from coland.tuning.runs import (
     DEFAULT_TELEMETRY,
     EVALS_DIR,
     Writer,
     WriteReport,
     check_telemetry,
-    eval_jobs,
     write_pareto_runs,
 )
 
@@ -391,8 +384,8 @@ def _drive(algorithm: NSGA2, executor: Executor, owned: bool, folder: Path,
     with Writer(problem.scenarios, executor.local_workers) as writer:
         problem.executor = executor
         try:
-            done = _generations(algorithm, executor, folder, state, target, progress, writer,
-                                eval_runs)
+            done = run_generations(algorithm, executor, folder, state, target, progress,
+                                   writer, eval_runs)
         finally:
             if owned:
                 executor.close()
@@ -409,89 +402,6 @@ def _drive(algorithm: NSGA2, executor: Executor, owned: bool, folder: Path,
     return OptimizeResult(out=folder, generations=done, n_eval=state["n_eval"], pareto=front,
                           history=folder / HISTORY, pareto_runs=pareto_runs,
                           eval_runs=eval_runs)
-
-
-def _generations(algorithm: NSGA2, executor: Executor, folder: Path, state: dict[str, Any],
-                 target: int, progress: bool, writer: Writer,
-                 eval_runs: WriteReport | None) -> int:
-    """The generation loop: step, (telemetry ``all``) write the evaluations' run folders,
-    append the history, checkpoint. Returns the generations done."""
-    from tqdm import tqdm
-
-    done = state["generations_done"]
-    state["backend"] = executor.backend
-    calls = state.get("calls")
-    if isinstance(calls, list) and calls and isinstance(calls[-1], dict):
-        calls[-1]["backend"] = executor.backend
-    stats = _Stats.from_history(folder / HISTORY)
-    bar = tqdm(total=target, initial=done, unit="gen", disable=not progress, file=sys.stderr,
-               dynamic_ncols=True, desc="optimize")
-    t0 = time.perf_counter()
-    n_new = 0
-    try:
-        while done < target:
-            before = algorithm.evaluator.n_eval
-            algorithm.next()
-            done = algorithm.n_iter - 1  # pymoo counts the generation to come
-            evals = _evaluated(algorithm, algorithm.evaluator.n_eval - before)
-            if eval_runs is not None:  # before the history: a resume re-flies the rest
-                jobs = eval_jobs(folder, state["n_eval"], [e.x for e in evals])
-                eval_runs.members.extend(j.eval for j in jobs)
-                writer.write(jobs, eval_runs)
-            rows = history_frame(done, state["n_eval"], evals)
-            append_history(rows, folder / HISTORY)
-            state["n_eval"] += len(evals)
-            state["generations_done"] = done
-            checkpoint.write_checkpoint(algorithm, folder / CHECKPOINT,
-                                        settings=state["settings"])
-            write_json(state, folder / STATE)
-            stats.add(rows)
-            n_new += len(evals)
-            bar.set_postfix_str(stats.postfix(n_new / max(time.perf_counter() - t0, 1e-9)))
-            bar.update(1)
-    finally:
-        bar.close()
-    return done
-
-
-def _evaluated(algorithm: NSGA2, n: int) -> list[Any]:
-    """The ``n`` evaluations of the step just made: its offspring, in evaluation order."""
-    off = algorithm.off
-    evals = population_evaluations(off) if n and off is not None and len(off) else []
-    if len(evals) != n:  # pymoo skipped (or added) an individual: the history would be wrong
-        raise RuntimeError(f"generation {algorithm.n_iter - 1}: pymoo evaluated {n} "
-                           f"individual(s), {len(evals)} offspring")
-    return evals
-
-
-class _Stats:
-    """Running counts for the progress bar: evaluations, feasible share, best J1/J2."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.n_feasible = 0
-        self.best = [math.inf, math.inf]
-
-    @classmethod
-    def from_history(cls, path: Path) -> _Stats:
-        s = cls()
-        if path.exists():
-            s.add(read_history(path))
-        return s
-
-    def add(self, rows: pd.DataFrame) -> None:
-        self.n += len(rows)
-        feas = rows[rows["feasible"].astype(bool)]
-        self.n_feasible += len(feas)
-        for k, c in enumerate(F_COLUMNS):
-            if len(feas):
-                self.best[k] = min(self.best[k], float(feas[c].min()))
-
-    def postfix(self, rate: float) -> str:
-        share = self.n_feasible / self.n if self.n else 0.0
-        best = " ".join(f"{n} {'-' if math.isinf(b) else f'{b:.4g}'}"
-                        for n, b in zip(OBJECTIVES, self.best, strict=True))
-        return f"{rate:.2f} eval/s, feasible {share:.0%}, best {best}"
 
 
 __all__ = ["CHECKPOINT", "HISTORY", "LEGACY_CHECKPOINT", "PARETO", "STATE", "OptimizeError",
