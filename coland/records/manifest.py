@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import json
 import platform
 import subprocess
 from datetime import UTC, datetime
@@ -28,6 +27,7 @@ from coland import __version__
 from coland.harness.fdm import aircraft_file
 from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
 from coland.harness.simulator import Outcome
+from coland.records.files import read_json_file
 
 
 def file_sha256(path: Path) -> str:
@@ -80,12 +80,7 @@ def _names() -> tuple[str, ...]:
 
 def read_manifest(path: Path) -> dict[str, Any]:
     """The JSON object of a manifest file; ScenarioError (one line) when it is not one."""
-    try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such manifest file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ScenarioError(f"{path}: cannot be read as JSON: {exc}") from None
+    doc = read_json_file(Path(path), "manifest file", "a run's manifest.json", ScenarioError)
     if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), dict):
         raise ScenarioError(f"{path}: expected an object with a 'scenario' object, found none")
     return doc

@@ -39,7 +39,6 @@ the file is what ``coland run --params`` reads.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
@@ -51,6 +50,7 @@ import pandas as pd
 
 from coland import __version__
 from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
+from coland.records.files import read_json_file
 from coland.records.params import save_params
 from coland.tuning.history import (
     F_COLUMNS,
@@ -176,10 +176,7 @@ def load_run(folder: str | Path) -> OptimisationRun:
     notes: list[str] = []
     st = d / STATE
     if st.is_file():
-        try:
-            state = json.loads(st.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise DecisionError(f"{st}: cannot be read as JSON: {exc}") from None
+        state = read_json_file(st, "optimisation state", "optimize.json", DecisionError)
         if not isinstance(state, dict):
             raise DecisionError(f"{st}: expected a JSON object")
     else:

@@ -5,10 +5,10 @@ converts it on its owner's request)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
+from coland.records.files import read_json_file
 from coland.tuning.checkpoint import (
     CHECKPOINT,
     LEGACY_CHECKPOINT,
@@ -48,10 +48,7 @@ def read_state(folder: Path) -> dict[str, Any]:
     st = folder / STATE
     if not st.is_file():
         raise CheckpointError(f"{folder}: no {STATE} (not a coland optimisation folder)")
-    try:
-        state = json.loads(st.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CheckpointError(f"{st}: cannot be read as JSON: {exc}") from None
+    state = read_json_file(st, "optimisation state", "optimize.json", CheckpointError)
     if not isinstance(state, dict):
         raise CheckpointError(f"{st}: expected a JSON object")
     if state.get("format", STATE_FORMAT) != STATE_FORMAT:

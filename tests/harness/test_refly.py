@@ -98,7 +98,7 @@ def test_refly_with_another_aircraft_file_is_refused(first_run, tmp_path):
 
 
 @pytest.mark.parametrize(("text", "mention"), [
-    ("{not json", "cannot be read as JSON"),
+    ("{not json", "not valid JSON at line 1"),
     ('{"scenario": 3}', "'scenario' object"),
     ('{"scenario": {"name": "x"}}', "agents"),
 ])
