@@ -19,6 +19,7 @@ a run; at the same code version its telemetry is byte-identical.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -78,9 +79,10 @@ class Flight:
                 for a, r, t in zip(sc.agent_ids, self.outcome.termination,
                                    self.outcome.end_tick, strict=True)}
 
-    @property
+    @functools.cached_property
     def manifest(self) -> dict[str, Any]:
-        """The manifest that re-flies this flight (``manifest.json``).
+        """The manifest that re-flies this flight (``manifest.json``), built once: the file
+        written and the :class:`RunResult` returned hold the same document.
 
         A flight of a controller instance records its class as ``controller_instance`` (and
         ``params.flown`` false): the scenario's own controller did not fly, and the manifest
@@ -186,14 +188,7 @@ def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | 
         _check_refly(scenario)
     sc = apply_overrides(sc, controller=controller if isinstance(controller, str) else None,
                          duration_s=duration_s, rate_hz=rate_hz, params=params)
-    try:
-        aircraft_file(sc.aircraft)
-    except AircraftNotFoundError as exc:
-        raise ScenarioError(f"{_where(scenario, sc)}: aircraft: {exc}") from None
-    longitudinal = instance
-    if instance is None and sc.controller.is_custom:  # build it here: errors name the file
-        longitudinal = load_controller(sc.controller.longitudinal, sc.controller.custom,
-                                       f"{_where(scenario, sc)}: controller")
+    longitudinal = instance if instance is not None else prepare(scenario, sc)
     try:
         sim = Simulator(sc, fleet=fleet, longitudinal=longitudinal)
         t0 = time.perf_counter()
@@ -207,6 +202,24 @@ def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | 
     return Flight(scenario=sc, telemetry=df, metrics=metrics_for(df, sc), outcome=outcome,
                   wall_time_s=wall, source=source if instance is None else "python controller",
                   controller_instance="" if instance is None else _class_name(instance))
+
+
+def prepare(scenario: Scenario | str | Path, sc: Scenario) -> Controller | None:
+    """What must be sound before ``sc`` flies, checked with errors that name the file
+    ``scenario`` came from: the aircraft exists, and a user's controller imports and builds
+    (returned; None for the built-in ones).
+
+    Raises:
+        ScenarioError: one line naming the file and the field.
+    """
+    try:
+        aircraft_file(sc.aircraft)
+    except AircraftNotFoundError as exc:
+        raise ScenarioError(f"{_where(scenario, sc)}: aircraft: {exc}") from None
+    if not sc.controller.is_custom:
+        return None
+    return load_controller(sc.controller.longitudinal, sc.controller.custom,
+                           f"{_where(scenario, sc)}: controller")
 
 
 def _fly(sim: Simulator, progress: Callable[[StepResult], None] | None) -> Outcome:

@@ -24,22 +24,15 @@ def check_cmd(files: tuple[str, ...]) -> None:
     Loads each as `coland run` would: every field, the aircraft, a user's controller (imported
     and built). Prints one line per file; the first invalid one ends with its error (exit 2).
     """
-    from coland.api import resolve
-    from coland.harness.fdm import AircraftNotFoundError, aircraft_file
-    from coland.harness.stack import build_stack, load_controller
+    from coland.api import prepare, resolve
+    from coland.harness.stack import build_stack
 
     for name in files:
         try:
             sc, source = resolve(name)
-            aircraft_file(sc.aircraft)
-            ctl = sc.controller
-            own = (load_controller(ctl.longitudinal, ctl.custom, f"{source}: controller")
-                   if ctl.is_custom else None)  # a user's is imported and built
-            build_stack(sc, own)  # the controllers build
+            build_stack(sc, prepare(name, sc))  # as `coland run` does, without flying
         except ScenarioError as exc:
             raise Fail(str(exc)) from None
-        except AircraftNotFoundError as exc:
-            raise Fail(f"{name}: aircraft: {exc}") from None
         c = sc.coordination
         click.echo(f"{source}: ok — {len(sc.agents)} agent(s), {sc.controller.longitudinal} "
                    f"controller, coordination {c.mode}"
