@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 from matplotlib.transforms import Bbox
+from pareto_support import pareto_front
 
 from coland.controllers.fuzzy import spec
 from coland.plots import compare, fuzzy, pareto, runfigs, style
@@ -31,16 +32,6 @@ def _synthetic_history(n: int = 400, seed: int = 3) -> pd.DataFrame:
     j2 = 10.0 ** (2.3 - 5.3 * u**1.2) * np.exp(np.abs(rng.normal(0.0, 1.0, n)))
     return pd.DataFrame({"eval": np.arange(n), "generation": np.arange(n) // 40, "F_J1": j1,
                          "F_J2": j2, "feasible": rng.uniform(0.0, 1.0, n) > 0.3})
-
-
-def _front(h: pd.DataFrame) -> pd.DataFrame:
-    f = h[h["feasible"]].sort_values(["F_J1", "F_J2"])
-    best, keep = np.inf, []
-    for i, j2 in zip(f.index, f["F_J2"], strict=True):
-        if j2 < best:
-            keep.append(i)
-            best = j2
-    return h.loc[keep]
 
 
 def _make(kind: str, flights) -> Figure:
@@ -60,7 +51,7 @@ def _make(kind: str, flights) -> Figure:
     if kind == "surface":
         return fuzzy.surface_figure(spec.ELEVATOR, spec.DEFAULT[5:], n=21)
     h = _synthetic_history()
-    return pareto.pareto_figure(h, _front(h), chosen=_front(h).iloc[3])
+    return pareto.pareto_figure(h, pareto_front(h), chosen=pareto_front(h).iloc[3])
 
 
 KINDS = ("states", "actuators", "trajectory", "compare", "membership", "surface", "pareto")

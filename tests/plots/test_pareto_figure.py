@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from pareto_support import pareto_front
 
 from coland.plots import pareto, style
 
@@ -33,20 +34,10 @@ def _history(n: int = 2000, seed: int = 0) -> pd.DataFrame:
                          "F_J2": j2, "feasible": feasible})
 
 
-def _front(h: pd.DataFrame) -> pd.DataFrame:
-    f = h[h["feasible"]].sort_values(["F_J1", "F_J2"])
-    best, keep = np.inf, []
-    for i, j2 in zip(f.index, f["F_J2"], strict=True):
-        if j2 < best:
-            keep.append(i)
-            best = j2
-    return h.loc[keep]
-
-
 @pytest.fixture(scope="module")
 def drawn():
     h = _history()
-    front = _front(h)
+    front = pareto_front(h)
     chosen = front.iloc[len(front) // 2]
     fig = pareto.pareto_figure(h, front, chosen, fail_value=F_FAIL)
     yield h, front, chosen, fig
@@ -93,7 +84,7 @@ def test_axes_cover_the_points_without_empty_decades(drawn):
 def test_linear_axes_when_the_values_span_less_than_two_decades():
     h = pd.DataFrame({"eval": range(5), "F_J1": [20.0, 22.0, 25.0, 30.0, 40.0],
                       "F_J2": [5.0, 4.0, 3.0, 2.5, 2.0], "feasible": [True] * 5})
-    fig = pareto.pareto_figure(h, _front(h), (25.0, 3.0))
+    fig = pareto.pareto_figure(h, pareto_front(h), (25.0, 3.0))
     try:
         ax = fig.axes[0]
         assert ax.get_xscale() == ax.get_yscale() == "linear", "linear"
