@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from coland import __version__
+from coland.controllers.fuzzy import spec
 from coland.harness.fdm import aircraft_file
 from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
 from coland.harness.simulator import Outcome
@@ -48,7 +49,7 @@ def build_manifest(sc: Scenario, outcome: Outcome, wall_s: float,
         "seed": sc.seed,
         "params": {"name": fz.params_name, "sha256": fz.sha256,
                    "flown": sc.controller.longitudinal == "fuzzy",
-                   "values": dict(zip(_names(), fz.vector.tolist(), strict=True))},
+                   "values": dict(zip(spec.NAMES, fz.vector.tolist(), strict=True))},
         "aircraft": {"name": sc.aircraft, "file": f"coland/aircraft/{sc.aircraft}/{xml.name}",
                      "sha256": file_sha256(xml)},
         "versions": {"coland": __version__, "jsbsim": jsbsim.__version__,
@@ -70,12 +71,6 @@ def _faults(sc: Scenario, outcome: Outcome) -> list[dict[str, Any]]:
     return [{"agent": f.agent, "actuator": f.actuator, "kind": f.kind, "struck_tick": t,
              "struck_time_s": None if t is None else t * sc.dt_s}
             for f, t in zip(sc.faults, ticks, strict=True)]
-
-
-def _names() -> tuple[str, ...]:
-    from coland.controllers.fuzzy.spec import NAMES
-
-    return NAMES
 
 
 def read_manifest(path: Path) -> dict[str, Any]:
