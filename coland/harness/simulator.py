@@ -14,7 +14,8 @@ One controller period, for all agents together, at t = tick · dt:
    true ``X``;
 2. the reference layer computes every agent's reference ``R`` from ``Xm``; if it has a method
    ``missed_approach(Xm)`` (a bool per agent), every active agent it flags ends there with
-   ``missed_approach``;
+   ``missed_approach``; if it has ``agent_ended(i, reason)``, it is told of every agent whose
+   flight ends (its radio goes silent: :mod:`coland.controllers.links`);
 3. the controllers compute the commands ``U`` for all agents at once (batched arrays);
 4. commands are clipped to the actuator limits and written (held until the next controller tick);
 5. a telemetry row per active agent is recorded (every ``log_divisor`` ticks): the state at t,
@@ -171,6 +172,7 @@ class Simulator:
         self._G = np.full((n, len(columns)), np.nan)
         self._R = self.stack.reference.reference(self._Xm, 0.0)
         self._missed = getattr(self.stack.reference, "missed_approach", None)
+        self._ended = getattr(self.stack.reference, "agent_ended", None)
         self._status = [FLYING] * n
         self._end_tick = [sc.n_ticks] * n
         self._lim, self._obst = envelope_arrays(sc)
@@ -275,6 +277,8 @@ class Simulator:
     def _finish(self, i: int, tick: int, reason: str, read: bool = True) -> None:
         self._status[i] = reason
         self._end_tick[i] = tick
+        if self._ended is not None:  # the reference layer stops hearing from it
+            self._ended(i, reason)
         if self._rec is not None:
             if read:
                 BatchIO(self.fleet.agents, [i]).read_extra(self._XE)
