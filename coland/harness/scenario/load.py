@@ -26,7 +26,7 @@ from typing import Any
 
 from coland.controllers.fuzzy import spec
 from coland.controllers.fuzzy.config import FuzzyConfig
-from coland.harness.scenario.schema import Scenario, ScenarioError
+from coland.harness.scenario.schema import Scenario, ScenarioError, toml_key
 from coland.harness.scenario.validate import key_name, type_hints, type_name
 
 _VERSIONED = re.compile(r"^(?P<name>[A-Za-z0-9][A-Za-z0-9_+-]*)\.v(?P<version>[1-9][0-9]*)$")
@@ -81,18 +81,20 @@ def _convert(value: Any, tp: Any, name: str) -> Any:
 def _build(cls: type, data: dict[str, Any], prefix: str) -> Any:
     hints = type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = [k for k in data if k not in fields]
+    keys = {toml_key(name): name for name in fields}  # ``from`` is the field ``from_``
+    unknown = [k for k in data if k not in keys]
     if unknown:
         raise _BuildError(f"{prefix}{unknown[0]}",
-                          f"unknown key (expected one of: {', '.join(fields)})")
+                          f"unknown key (expected one of: {', '.join(keys)})")
     if cls is FuzzyConfig:
         data = _named_params(data, prefix)
     kwargs: dict[str, Any] = {}
-    for fname, f in fields.items():
-        if fname in data:
-            kwargs[fname] = _convert(data[fname], hints[fname], prefix + fname)
+    for key, fname in keys.items():
+        f = fields[fname]
+        if key in data:
+            kwargs[fname] = _convert(data[key], hints[fname], prefix + key)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise _BuildError(prefix + fname, "required key is missing")
+            raise _BuildError(prefix + key, "required key is missing")
     if cls is Scenario:
         # Scenario.__post_init__ validates the whole tree; report with field names here instead.
         obj = object.__new__(cls)

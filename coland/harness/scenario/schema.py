@@ -19,6 +19,7 @@ Interpretations where the paper is silent (see README, "Design notes"):
 from __future__ import annotations
 
 import dataclasses
+import keyword
 import re
 from dataclasses import dataclass, field
 from typing import Any
@@ -256,13 +257,21 @@ class Scenario:
         return _to_dict(self)
 
 
+def toml_key(field_name: str) -> str:
+    """The TOML key of a dataclass field: its name, but without the trailing ``_`` of a name
+    that would otherwise be a Python keyword (the field ``from_`` is the key ``from``)."""
+    if field_name.endswith("_") and keyword.iskeyword(field_name[:-1]):
+        return field_name[:-1]
+    return field_name
+
+
 def _to_dict(obj: Any) -> Any:
     if dataclasses.is_dataclass(obj):
         out = {}
         for f in dataclasses.fields(obj):
             v = getattr(obj, f.name)
             if v is not None:
-                out[f.name] = _to_dict(v)
+                out[toml_key(f.name)] = _to_dict(v)
         return out
     if isinstance(obj, tuple):
         return [_to_dict(v) for v in obj]
