@@ -17,10 +17,11 @@ Readings and choices (the issue gives the fields, not their semantics):
   k/f + ``latency_s`` + J, with J uniform in [0, ``jitter_s``] drawn per message, independently
   (so messages may overtake each other), quantised *up* to the next controller tick:
   d = ⌈(latency + J)·f − 10⁻⁹⌉ ticks (the 10⁻⁹ keeps 0.3 s · 40 Hz = 12.000000000000002 at 12
-  ticks; a zero delay is delivered at the tick it was sent). The delivered delay therefore has
-  mean ≈ latency + jitter/2 + 1/(2f) (the rounding up adds half a tick on average when
-  latency·f is not a whole number or jitter > 0) and standard deviation √(jitter²/12 + 1/(12f²))
-  within that quantisation.
+  ticks; a zero delay is delivered at the tick it was sent). Rounding up adds less than one tick,
+  so the delivered delay's mean lies in [latency + jitter/2, latency + jitter/2 + 1/f) and its
+  standard deviation within jitter/√12 ± 1/(2f). When latency·f and m = jitter·f are whole
+  numbers, d − latency·f is uniform on {1, …, m} (m ≥ 1): mean latency + jitter/2 + 1/(2f),
+  variance (m² − 1)/(12 f²).
 * **Newest wins.** The receiver holds the last message *by send time*; an older message arriving
   after a newer one is dropped (counted ``stale``). ``held[i, j]`` is that payload, ``sent_tick[i,
   j]`` the tick it was sent, and its age is measured from its send time.
@@ -120,7 +121,7 @@ class LinkParams:
         p_gb = 1.0 if pi >= 1.0 else min(1.0, pi * p_bg / (1.0 - pi))
         return pi, p_bg, p_gb
 
-    def link_errors(self, controller_rate_hz: float, prefix: str,
+    def link_errors(self, controller_rate_hz: float | None, prefix: str,
                     given: Sequence[str] | None = None) -> list[str]:
         """What makes these values impossible (``given``: the fields a message may name as the
         culprit, default all)."""
@@ -130,7 +131,7 @@ class LinkParams:
                     return prefix + c
             return prefix + f
         out = []
-        q = controller_rate_hz / self.rate_hz
+        q = 1.0 if controller_rate_hz is None else controller_rate_hz / self.rate_hz
         if q < 1.0 - 1e-9 or abs(q - round(q)) > 1e-9 * q:
             out.append(f"{name('rate_hz')}: {self.rate_hz:g} Hz does not divide the controller "
                        f"rate {controller_rate_hz:g} Hz (a broadcast every whole number of "
@@ -215,10 +216,15 @@ class LinksConfig(LinkParams):
             p = replace(p, **{f: getattr(e, f) for f in e.given()})
         return p
 
-    def errors(self, agent_ids: Sequence[str], controller_rate_hz: float,
-               prefix: str = "coordination.links.") -> list[str]:
-        """What makes this table unflyable for these agents at this controller rate, one line
-        per problem naming the field (the field ranges are the schema's to check)."""
+    def errors(self, agent_ids: Sequence[str], prefix: str = "coordination.links.",
+               controller_rate_hz: float | None = None) -> list[str]:
+        """What makes this table unflyable for these agents, one line per problem naming the
+        field (the field ranges are the schema's to check). The broadcast rates are checked
+        against ``controller_rate_hz`` when it is given (the scenario's ``rate_hz /
+        controller.rate_divisor``)."""
+        if not isinstance(prefix, str):
+            raise TypeError("LinksConfig.errors(agent_ids, prefix, controller_rate_hz=...): "
+                            f"prefix must be a string, got {prefix!r}")
         ids = list(agent_ids)
         out = self.default.link_errors(controller_rate_hz, prefix)
         for k, e in enumerate(self.edge):
@@ -266,6 +272,7 @@ class LinkStats:
     delivered: np.ndarray  #: messages that arrived (stale ones included)
     stale: np.ndarray      #: arrived after a newer one, dropped
     mean_latency_s: np.ndarray  #: mean (arrival − send) of delivered messages; NaN: none
+    std_latency_s: np.ndarray   #: their sample standard deviation; NaN: fewer than 2
     mean_age_s: np.ndarray      #: mean age of the held message over the ticks the receiver
     #: was alive and held one; NaN: never held
 
@@ -310,7 +317,7 @@ class Network:
         f = float(controller_rate_hz)
         if params is None:
             params = LinksConfig(rate_hz=f)
-        bad = params.errors(ids, f)
+        bad = params.errors(ids, controller_rate_hz=f)
         if bad:
             raise ValueError("; ".join(bad))
         A = np.asarray(hears, dtype=float)
@@ -361,7 +368,8 @@ class Network:
         # earliest arrival in flight (-1: none)
         self._S = np.zeros((L, 4), dtype=np.int64)
         self._S[:, 2:] = -1
-        self._count = np.zeros((L, 5), dtype=np.int64)  # sent, delivered, stale, Σdelay, Σage
+        # sent, delivered, stale, Σ delay, Σ delay², Σ age [ticks]
+        self._count = np.zeros((L, 6), dtype=np.int64)
         self._aged = np.zeros(L, dtype=np.int64)        # ticks counted in Σage
         self._last = -1
 
@@ -393,11 +401,14 @@ class Network:
         """Counts and means per link so far."""
         c, f = self._count, self.rate_hz
         with np.errstate(invalid="ignore", divide="ignore"):
-            lat = np.where(c[:, 1] > 0, c[:, 3] / np.maximum(c[:, 1], 1) / f, np.nan)
-            age = np.where(self._aged > 0, c[:, 4] / np.maximum(self._aged, 1) / f, np.nan)
+            m = np.maximum(c[:, 1], 1)
+            lat = np.where(c[:, 1] > 0, c[:, 3] / m / f, np.nan)
+            var = np.maximum(c[:, 4] / m - (c[:, 3] / m) ** 2, 0.0) * (m / np.maximum(m - 1, 1))
+            std = np.where(c[:, 1] > 1, np.sqrt(var) / f, np.nan)
+            age = np.where(self._aged > 0, c[:, 5] / np.maximum(self._aged, 1) / f, np.nan)
         return LinkStats(receiver=self._I[:, _DST].copy(), sender=self._I[:, _SRC].copy(),
                          sent=c[:, 0].copy(), delivered=c[:, 1].copy(), stale=c[:, 2].copy(),
-                         mean_latency_s=lat, mean_age_s=age)
+                         mean_latency_s=lat, std_latency_s=std, mean_age_s=age)
 
 
 def _delay_ticks(delay_s: float, rate_hz: float) -> int:
@@ -490,6 +501,7 @@ def _exchange(tick: int, payload: np.ndarray, alive: np.ndarray, ints: np.ndarra
                 s_t = sent_at[ln, c]
                 count[ln, 1] += 1
                 count[ln, 3] += a - s_t
+                count[ln, 4] += (a - s_t) * (a - s_t)
                 if s_t > sent_tick[i, j]:
                     sent_tick[i, j] = s_t
                     hs = s_t & mh
@@ -500,5 +512,5 @@ def _exchange(tick: int, payload: np.ndarray, alive: np.ndarray, ints: np.ndarra
                 arrive[ln, c] = -1
             S[ln, 3] = nxt
         if alive[i] and sent_tick[i, j] >= 0:
-            count[ln, 4] += tick - sent_tick[i, j]
+            count[ln, 5] += tick - sent_tick[i, j]
             aged[ln] += 1
