@@ -69,9 +69,12 @@ from coland.controllers.flare import (
     missed_approach_kernel,
     track_ground_speed,
 )
-from coland.controllers.glide import GlideConfig
+from coland.controllers.glide import GlideConfig, own_glide
 from coland.controllers.graph import GRAPHS, adjacency, cut_off
 from coland.controllers.jit import kernel
+from coland.controllers.links import LinksConfig, Network
+from coland.controllers.measured import N_MSG, MeasuredFeedback
+from coland.controllers.measured import TELEMETRY as MEASURED_TELEMETRY
 from coland.controllers.trim_schedule import TrimSchedule, lookup
 
 CONSENSUS = 0
@@ -99,6 +102,7 @@ the leader's own manoeuvres)."""
 
 
 MODES = ("none", "consensus", "leader_follower")
+FEEDBACKS = ("reference", "measured")
 
 
 @dataclass(frozen=True)
@@ -137,6 +141,23 @@ class CoordinationConfig:
                                        doc="sink the flare aims for at touchdown [m/s]")
     gear_height_m: float = ranged(0.32, 0.0, 10.0, doc="CG height above the wheels [m]")
     gamma_lead_s: float = ranged(1.0, 0.0, 10.0, doc="path-reference lead τ [s]")
+    feedback: str = choice("reference", FEEDBACKS,
+                           doc="what the laws act on: 'reference' (the references agree, the "
+                               "paper's figures) or 'measured' (each agent on its measured state "
+                               "and what it hears over the links: controllers/measured.py)")
+    links: LinksConfig | None = documented(
+        None, doc="measured feedback: the links (controllers/links.py); omitted: ideal links "
+                  "(every controller tick, no delay, no loss)")
+    timeout_s: float = ranged(2.0, 0.0, 60.0, lo_open=True,
+                              doc="measured feedback: a neighbour not heard for this long is "
+                                  "left out of the laws; an agent not heard of, lost [s]")
+    k_along_ps: float = ranged(0.03, 0.0, 10.0,
+                               doc="measured feedback: along-track gain, airspeed per metre of "
+                                   "along-track disagreement [1/s]; 0: no along-track timing")
+    speed_min_mps: float = ranged(42.0, 5.0, 200.0,
+                                  doc="measured feedback: lowest airspeed command [m/s]")
+    speed_max_mps: float = ranged(50.0, 5.0, 200.0,
+                                  doc="measured feedback: highest airspeed command [m/s]")
 
     def leader_index(self, agent_ids: Sequence[str]) -> int:
         """Index of the leader among ``agent_ids`` (the first agent when ``leader`` is '')."""
@@ -155,7 +176,20 @@ class CoordinationConfig:
             return [f"{prefix}leader: {self.leader!r} is not an agent id "
                     f"(agents: {', '.join(ids)})"]
         if self.mode == "none":
+            if self.feedback == "measured":
+                return [f"{prefix}feedback: 'measured' needs a coordination law (mode is "
+                        "'none')"]
             return []
+        if self.feedback == "reference" and self.links is not None:
+            return [f"{prefix}links: given, but feedback is 'reference' (links carry the "
+                    "measured states: set feedback = 'measured')"]
+        if self.speed_min_mps >= self.speed_max_mps:
+            return [f"{prefix}speed_min_mps: must be below speed_max_mps "
+                    f"({self.speed_min_mps} >= {self.speed_max_mps})"]
+        if self.links is not None:
+            errs = self.links.errors(ids, prefix + "links.")
+            if errs:
+                return errs
         if self.graph == "custom":
             if len(self.adjacency) != n or any(len(row) != n for row in self.adjacency):
                 return [f"{prefix}adjacency: expected a {n} × {n} matrix for {n} agents"]
@@ -174,23 +208,6 @@ class CoordinationConfig:
             return [f"{prefix}graph: not connected: {', '.join(ids[i] for i in lost)} cannot "
                     f"hear the leader {ids[L]} through the graph"]
         return []
-
-
-@kernel
-def _own_glide(X: np.ndarray, i: int, r_i: float, v_i: float, h0: float, x0: float,
-               tan_g: float, k_o: float, rho_a: float, ob: np.ndarray) -> float:
-    """Acceleration of a self-guided reference (the leader; every agent in mode ``none``):
-    eq. 12 with unit gains on the glide profile q_d(x) from the agent's IC, plus the obstacle's
-    push while the agent has not passed it."""
-    x = X[i, sig.X_]
-    q_d = h0 + tan_g * (x - x0)
-    qd_dot = tan_g * X[i, sig.V]
-    acc = (qd_dot - v_i) + (q_d - r_i)
-    if ob[0] > 0.0 and x <= ob[1] + ob[3]:
-        rho = math.sqrt((x - ob[1]) ** 2 + (r_i - ob[2]) ** 2)
-        if 0.0 < rho <= rho_a:
-            acc += k_o / rho * (1.0 / rho - 1.0 / rho_a)
-    return acc
 
 
 @kernel
@@ -213,23 +230,29 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
                 d: np.ndarray, mode: int, leader: int, p: np.ndarray, ob: np.ndarray,
                 h0: np.ndarray, x0: np.ndarray, dt: float, lo: np.ndarray, step: np.ndarray,
                 count: np.ndarray, elev: np.ndarray, alpha: np.ndarray, fl: np.ndarray,
-                flaring: np.ndarray, X_last: np.ndarray) -> None:
+                flaring: np.ndarray, X_last: np.ndarray, vlaw: np.ndarray,
+                hcons: np.ndarray) -> None:
     """One step of every agent's reference; fills R. ``p`` = [k, λ1, λ2, k_o, ρ_a, tan γ,
     V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead];
     ``ob`` = [present, x_o, z_o, half length, clearance margin]; ``h0``, ``x0``: each agent's
     initial height and along-track position (the start of its glide profile); ``fl``: each
     agent's flare state (:mod:`coland.controllers.flare`); ``flaring``: scratch, one per
-    agent; ``X_last``: the snapshot of the last tick."""
+    agent; ``X_last``: the snapshot of the last tick. ``vlaw``, ``hcons``: empty, or (measured
+    feedback, :mod:`coland.controllers.measured`) every agent's law already evaluated on what it
+    hears and its consensus target: only the bounds, the flare and the integration here."""
     n = X.shape[0]
     k_c, lam1, lam2, k_o, rho_a, tan_g, v_ref = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     max_sink, max_climb, max_acc, tau, h_c, gear, sink_g, h_flare, lead = (
         p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14], p[15])
     rL, vL = r[leader], v[leader]
-    acc_L = _own_glide(X, leader, rL, vL, h0[leader], x0[leader], tan_g, k_o, rho_a, ob)
+    acc_L = own_glide(X, leader, rL, vL, h0[leader], x0[leader], tan_g, k_o, rho_a, ob)
     new_v = np.empty(n)
+    measured = vlaw.shape[0] > 0
     for i in range(n):
-        if i == leader or mode == NONE:
-            acc = acc_L if i == leader else _own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g,
+        if measured:
+            vi = vlaw[i]
+        elif i == leader or mode == NONE:
+            acc = acc_L if i == leader else own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g,
                                                        k_o, rho_a, ob)
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
@@ -285,8 +308,11 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
         path = v[i] + lead * acc_i
         if flaring[i]:
             path = path + flare_path_correction(X, i, r[i], v[i], gear)
-        R[i, sig.GAMMA_REF] = math.asin(min(max(path / v_ref, -1.0), 1.0))
-        if mode == NONE:
+        vr = R[i, sig.SPEED_REF] if measured else v_ref  # its own airspeed command
+        R[i, sig.GAMMA_REF] = math.asin(min(max(path / vr, -1.0), 1.0))
+        if measured:
+            R[i, sig.H_CONS] = hcons[i]
+        elif mode == NONE:
             R[i, sig.H_CONS] = math.nan  # no coordination: no consensus target
         else:
             R[i, sig.H_CONS] = r[leader] + (d[i] if mode == LEADER_FOLLOWER else 0.0)
@@ -300,11 +326,14 @@ class Coordinator:
 
     def __init__(self, config: CoordinationConfig, glide: GlideConfig, agent_ids: Sequence[str],
                  offsets_m: Sequence[float], dt_s: float,
-                 obstacle: tuple[float, float, float, float] | None = None) -> None:
+                 obstacle: tuple[float, float, float, float] | None = None, *,
+                 seed: int = 0, along_slots_m: Sequence[float] | None = None) -> None:
         """``offsets_m``: each agent's height above the leader (leader–follower); ``dt_s``: the
         controller step; ``obstacle``: (x, top, length, clearance margin) of the ground
         obstacle, if any. Mode ``none``: every agent guides itself along its own glide (the
-        leader's law), with the obstacle's push and the flare."""
+        leader's law), with the obstacle's push and the flare. Measured feedback: ``seed``
+        seeds the links (one stream per link), ``along_slots_m``: each agent's along-track slot
+        behind the leader (leader–follower)."""
         self.config = config
         self.mode = {"consensus": CONSENSUS, "leader_follower": LEADER_FOLLOWER,
                      "none": NONE}[config.mode]
@@ -324,6 +353,20 @@ class Coordinator:
                                    obstacle[3]]))
         self._A = np.ascontiguousarray(config.adjacency_matrix(agent_ids), dtype=float)
         self._d = np.ascontiguousarray(offsets_m, dtype=float)
+        self._none = np.zeros(0)
+        self._ids = list(agent_ids)
+        self._mf: MeasuredFeedback | None = None
+        self.TELEMETRY: tuple[str, ...] = ()
+        if config.feedback == "measured":
+            n = len(agent_ids)
+            rate = 1.0 / dt_s
+            slots = np.zeros(n) if along_slots_m is None else np.asarray(along_slots_m, float)
+            net = Network(config.links, agent_ids, self._A, seed, rate, N_MSG + n)
+            self._mf = MeasuredFeedback(net, self._A, self.mode, self.leader, self._d, slots,
+                                        rate, config.timeout_s,
+                                        (config.k_along_ps, config.speed_min_mps,
+                                         config.speed_max_mps))
+            self.TELEMETRY = MEASURED_TELEMETRY
 
     def reset(self, X0: np.ndarray, schedule: TrimSchedule) -> None:
         """Start every reference at its agent's state; the glide profile at the leader's IC."""
@@ -344,14 +387,37 @@ class Coordinator:
         self._X_last = X0.copy()
         self._missed = np.zeros(n, dtype=np.bool_)
         self._t = 0.0
+        if self._mf is not None:
+            self._mf.reset()
         self._fill(X0, 0.0)
 
     def _fill(self, X: np.ndarray, dt: float) -> None:
         s = self._s
+        vlaw = hcons = self._none
+        mf = self._mf
+        if mf is not None:
+            mf.law(X, self._fl, self._r, self._v, self._h0, self._x0, self._pvec, self._ob, dt)
+            vlaw, hcons = mf.vlaw, mf.hcons
+            self._R[:, sig.SPEED_REF] = mf.speed
         _coordinate(X, self._R, self._r, self._v, self._A, self._d, self.mode, self.leader,
                     self._pvec, self._ob, self._h0, self._x0, dt, s.lo_m, s.step_m, s.count,
-                    s.elevator_rad, s.alpha_rad, self._fl, self._flaring, self._X_last)
+                    s.elevator_rad, s.alpha_rad, self._fl, self._flaring, self._X_last, vlaw,
+                    hcons)
         self._X_last[:] = X
+
+    def agent_ended(self, i: int, reason: str) -> None:
+        """Agent i's flight has ended (the simulator's hook): with measured feedback a landed
+        agent says so and any other falls silent."""
+        if self._mf is not None:
+            self._mf.ended(i, reason == "landed")
+
+    def telemetry(self) -> np.ndarray:
+        """Per agent, the columns of :attr:`TELEMETRY` (measured feedback only)."""
+        return self._mf.telemetry() if self._mf is not None else np.zeros((len(self._r), 0))
+
+    def link_stats(self) -> dict[str, dict[str, float]]:
+        """Per link (measured feedback): delivered fraction and mean age; empty otherwise."""
+        return {} if self._mf is None else self._mf.network.stats().by_link(self._ids)
 
     def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:
         """The reference matrix at time ``t_s``: advanced by one controller step when time has

@@ -63,6 +63,9 @@ class AgentIC:
     lane_offset_m: float = ranged(0.0, -1e4, 1e4, doc="cross-track lane position [m]")
     offset_m: float = ranged(0.0, -1000.0, 1000.0,
                              doc="leader–follower: height of its slot above the leader [m]")
+    along_slot_m: float = ranged(0.0, -1e4, 1e4,
+                                 doc="leader–follower, measured feedback: distance of its slot "
+                                     "behind the leader along track [m]")
     sensor_bias: SensorBias | None = documented(
         None, doc="this aircraft's own sensor biases, per [sensors] signal in its unit, added to "
                   "the table's (e.g. { h_m = 0.3 }; needs [sensors]; harness/sensors.py)")
@@ -218,9 +221,17 @@ class Scenario:
                           f"{self.rate_hz}")
         errors += self.controller.errors()
         c = self.coordination
-        if c.mode != "consensus" and (c.graph != "complete" or c.adjacency):
+        if c.mode == "none" and (c.graph != "complete" or c.adjacency) or (
+                c.mode == "leader_follower" and c.feedback == "reference"
+                and (c.graph != "complete" or c.adjacency)):
             errors.append(f"coordination.graph: {c.graph!r} has no effect in mode {c.mode!r} "
-                          "(only consensus uses the graph)")
+                          "(only consensus, and leader_follower with feedback = 'measured', "
+                          "use the graph)")
+        if c.feedback == "measured" and not (
+                c.speed_min_mps <= self.glide.speed_mps <= c.speed_max_mps):
+            errors.append(f"coordination.speed_min_mps: the band {c.speed_min_mps}.."
+                          f"{c.speed_max_mps} m/s must contain the glide speed "
+                          f"{self.glide.speed_mps} m/s")
         if self.agents:
             errors += self.coordination.errors(self.agent_ids)
         errors += self.atmosphere.errors(self.agent_ids)

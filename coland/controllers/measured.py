@@ -1,0 +1,267 @@
+"""Coordination on what the agents hear (``coordination.feedback = "measured"``).
+
+In ``feedback = "reference"`` (the paper's figures) one function integrates every agent's
+reference, so the fleet agrees by construction. Here each agent runs its own law on its own
+*measured* state and on the last messages its neighbours broadcast over the links
+(:mod:`coland.controllers.links`): eqs. 11 and 12 act on the agents' states, as the paper writes
+them. Every reading where the paper is silent:
+
+* **Messages.** Each agent broadcasts its measured along-track position, altitude, vertical
+  speed, ground speed, whether it flares or has landed, and — for every agent k of the fleet —
+  the send time of the freshest message of k it knows of (its own: now). That last vector is a
+  heartbeat gossip: agent i knows how old its freshest news of every agent is, relayed or not,
+  which is how it rechecks its connectivity to the leader online.
+* **Dead reckoning.** A neighbour's altitude and position are extrapolated over the message's
+  age with the vertical and ground speed it carried (ĥ_j = h_j + ḣ_j·age): with 0.3 s latency
+  at 2.4 m/s of sink that is 0.7 m of altitude, worth more than the noise it adds.
+* **Consensus (eq. 11).** ṙ_i = −sink_glide + k Σ_j a_ij (ĥ_j − h_i) over the neighbours i
+  hears whose last message is younger than ``timeout_s`` and who have not landed; h_i is the
+  agent's own measured altitude; the agent's reference integrates ṙ_i within the same bounds
+  as in reference feedback (:mod:`coland.controllers.coordination`).
+* **Leader–follower (eq. 12).** r̈_i = λ2 (ḣ_L + Δv − v_i), Δv = (λ1/λ2) e within braking
+  reach, e = ĥ_L + d_i − d_L − h_i: the position error on the measured states, the damping on
+  the leader's broadcast vertical speed against the follower's own reference vertical speed
+  v_i (its measured ḣ would close a second loop through the aircraft's lag and carries the
+  sensor's noise into an acceleration).
+* **Along-track timing (issue 12 §3).** Vertical agreement makes agents touch down at the same
+  time but, from dispersed along-track starts, at different points of the runway, and the
+  flare plans its touchdown from the ground track. Each follower therefore commands its
+  airspeed V_i = V_glide + clamp(k_x e_x, band): e_x = Σ_j a_ij ((x̂_j + s_j) − (x_i + s_i)) /
+  Σ_j a_ij over the same neighbours (consensus), or x̂_L − s_i + s_L − x_i (leader–follower,
+  s_i = ``along_slot_m`` behind the leader); the leader and self-guided agents fly V_glide.
+  k_x = ``k_along_ps`` (0.03 /s: with the autothrottle's ≈5 s speed lag the loop is
+  overdamped, ζ = 1/(2√(τ k_x)) ≈ 1.3) and the band ``speed_min_mps``..``speed_max_mps`` (42..50
+  m/s: 46 ± 4; at 42 m/s the aircraft needs CL × 1.20 of the 46 m/s glide, α ≈ 10.4° against
+  the 20° divergence limit and the aerodynamic stall near 15–16°: README, aircraft notes). In
+  the flare the command returns to V_glide (a speed change there moves the touchdown itself).
+* **Lost agents.** A neighbour whose last message is older than ``timeout_s`` (a dead link, a
+  crash, a radio fault, a run of lost messages) is left out of i's law until it is heard
+  again. An agent k is *lost* to i when i's freshest news of it, relayed or not, is older than
+  ``timeout_s``. Each agent's leader is the first of the succession order — the scenario's
+  leader, then the agents in scenario order — that is not lost to it (itself never is). A
+  lost leader therefore hands over to the next agent; a follower cut off from the leader
+  (every path broken) is its own leader and holds its own glide; a group cut off together
+  follows the first of them. An agent that becomes its own leader anchors its 3° glide profile
+  at its reference and position at that tick (the paper's profile starts at the leader's
+  initial condition; a follower that took over at 200 m would otherwise dive to its own).
+* **Ended agents.** A crashed agent's radio goes silent; a landed agent says so and is left
+  out of its neighbours' laws (its altitude, zero, is no longer a target).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from coland.controllers import signals as sig
+from coland.controllers.flare import FLARING, GROUND_SPEED
+from coland.controllers.glide import own_glide
+from coland.controllers.jit import kernel
+from coland.controllers.links import Network
+
+#: the message each agent broadcasts, then one heartbeat column per agent of the fleet
+MSG = ("x_m", "h_m", "hdot_mps", "ground_speed_mps", "status")
+M_X, M_H, M_HDOT, M_GS, M_STATUS = range(len(MSG))
+N_MSG = len(MSG)
+#: ``status`` values
+ST_FLYING, ST_FLARING, ST_LANDED = 0.0, 1.0, 2.0
+
+#: the telemetry columns of measured feedback, per agent
+TELEMETRY = ("link_age_max_s", "neighbours_heard", "leader_index")
+
+
+@kernel
+def pack_messages(X: np.ndarray, fl: np.ndarray, landed: np.ndarray, fresh: np.ndarray,
+                  payload: np.ndarray) -> None:
+    """Every agent's broadcast (layout :data:`MSG` + heartbeats) from its measured state."""
+    n = X.shape[0]
+    for j in range(n):
+        payload[j, M_X] = X[j, sig.X_]
+        payload[j, M_H] = X[j, sig.H]
+        payload[j, M_HDOT] = X[j, sig.HDOT]
+        payload[j, M_GS] = fl[j, GROUND_SPEED]
+        payload[j, M_STATUS] = (ST_LANDED if landed[j] else
+                                ST_FLARING if fl[j, FLARING] > 0.0 else ST_FLYING)
+        for k in range(n):
+            payload[j, N_MSG + k] = fresh[j, k]
+
+
+@kernel
+def update_fresh(held: np.ndarray, sent: np.ndarray, fresh: np.ndarray, alive: np.ndarray,
+                 tick: int) -> None:
+    """Each agent's freshest news of every agent (a send tick), from its own clock and the
+    heartbeats of the messages it holds."""
+    n = fresh.shape[0]
+    for i in range(n):
+        if alive[i]:
+            fresh[i, i] = tick
+        for j in range(n):
+            if sent[i, j] < 0:
+                continue
+            for k in range(n):
+                h = held[i, j, N_MSG + k]
+                if h > fresh[i, k]:
+                    fresh[i, k] = h
+
+
+@kernel
+def choose_leaders(fresh: np.ndarray, order: np.ndarray, tick: int, rate_hz: float,
+                   timeout_s: float, leader_of: np.ndarray) -> None:
+    """``leader_of[i]``: the first agent of the succession ``order`` not lost to i (itself
+    never is)."""
+    n = fresh.shape[0]
+    for i in range(n):
+        leader_of[i] = i
+        for m in range(n):
+            k = order[m]
+            if k == i or (tick - fresh[i, k]) / rate_hz <= timeout_s:
+                leader_of[i] = k
+                break
+
+
+@kernel
+def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarray,
+                 leader_of: np.ndarray, tick: int, rate_hz: float, timeout_s: float,
+                 mode: int, d: np.ndarray, s_along: np.ndarray, r: np.ndarray, v: np.ndarray,
+                 h0: np.ndarray, x0: np.ndarray, p: np.ndarray, ob: np.ndarray, dt: float,
+                 along: np.ndarray, vlaw: np.ndarray, speed: np.ndarray, hcons: np.ndarray,
+                 age_used: np.ndarray, n_used: np.ndarray, fl: np.ndarray) -> None:
+    """Every agent's law on what it hears: the new vertical speed of its reference before the
+    bounds (``vlaw``), its airspeed command (``speed``), its consensus target (``hcons``), and
+    for the telemetry the age of the oldest message it used and how many it used.
+    ``p``: :class:`Coordinator`'s parameter vector; ``along`` = [k_x, v_min, v_max]; mode 0
+    consensus, 1 leader–follower; ``fl``: the flare states (no along-track term in the flare)."""
+    n = X.shape[0]
+    k_c, lam1, lam2, k_o, rho_a, tan_g = p[0], p[1], p[2], p[3], p[4], p[5]
+    v_glide, max_acc, sink_g = p[6], p[9], p[13]
+    k_x, v_lo, v_hi = along[0], along[1], along[2]
+    for i in range(n):
+        L = leader_of[i]
+        speed[i] = v_glide
+        age_used[i] = math.nan
+        n_used[i] = 0.0
+        hcons[i] = math.nan
+        if L == i:  # the leader, a handed-over leader or a cut-off follower: its own glide
+            acc = own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g, k_o, rho_a, ob)
+            acc = min(max(acc, -max_acc), max_acc)
+            vlaw[i] = v[i] + acc * dt
+            continue
+        h_i, x_i = X[i, sig.H], X[i, sig.X_]
+        if mode == 1:  # leader-follower: on the leader's broadcast state
+            age = (tick - sent[i, L]) / rate_hz
+            if sent[i, L] < 0 or age > timeout_s or held[i, L, M_STATUS] == ST_LANDED:
+                # the leader is alive to i (relayed news) but i does not hear it: hold
+                acc = own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g, k_o, rho_a, ob)
+                acc = min(max(acc, -max_acc), max_acc)
+                vlaw[i] = v[i] + acc * dt
+                continue
+            hL = held[i, L, M_H] + held[i, L, M_HDOT] * age
+            xL = held[i, L, M_X] + held[i, L, M_GS] * age
+            hcons[i] = hL + d[i] - d[L]
+            e = hcons[i] - h_i
+            if lam2 > 0.0:
+                dv = lam1 / lam2 * e
+                reach = math.sqrt(0.5 * 2.0 * max_acc * abs(e))
+                acc = lam2 * (held[i, L, M_HDOT] + min(max(dv, -reach), reach) - v[i])
+            else:
+                acc = lam1 * e + lam2 * (held[i, L, M_HDOT] - v[i])
+            acc = min(max(acc, -max_acc), max_acc)
+            vlaw[i] = v[i] + acc * dt
+            ex = xL - s_along[i] + s_along[L] - x_i
+            age_used[i] = age
+            n_used[i] = 1.0
+        else:  # consensus: over the neighbours i hears in time
+            u = 0.0
+            ex = 0.0
+            w = 0.0
+            for j in range(n):
+                if A[i, j] <= 0.0 or sent[i, j] < 0:
+                    continue
+                age = (tick - sent[i, j]) / rate_hz
+                if age > timeout_s or held[i, j, M_STATUS] == ST_LANDED:
+                    continue
+                hj = held[i, j, M_H] + held[i, j, M_HDOT] * age
+                xj = held[i, j, M_X] + held[i, j, M_GS] * age
+                u += A[i, j] * (hj - h_i)
+                ex += A[i, j] * ((xj + s_along[j]) - (x_i + s_along[i]))
+                w += A[i, j]
+                n_used[i] += 1.0
+                if not age_used[i] >= age:  # NaN-safe max
+                    age_used[i] = age
+                if j == L:
+                    hcons[i] = hj
+            vi = -sink_g + k_c * u
+            vlaw[i] = min(max(vi, v[i] - max_acc * dt), v[i] + max_acc * dt)
+            ex = ex / w if w > 0.0 else 0.0
+        if fl[i, FLARING] <= 0.0 and k_x > 0.0:  # along track, out of the flare
+            speed[i] = min(max(v_glide + k_x * ex, v_lo), v_hi)
+
+
+class MeasuredFeedback:
+    """The per-agent laws of measured feedback for one flight: the links, what every agent has
+    heard, who leads whom. :class:`coland.controllers.coordination.Coordinator` owns one and
+    calls :meth:`law` once per controller tick before its bounds and the flare."""
+
+    def __init__(self, network: Network, A: np.ndarray, mode: int, leader: int,
+                 offsets_m: np.ndarray, along_slots_m: np.ndarray, rate_hz: float,
+                 timeout_s: float, along: tuple[float, float, float]) -> None:
+        """``network``: the links; ``A``: who hears whom (a_ij > 0: i hears j); ``mode``: 0
+        consensus, 1 leader–follower; ``leader``: the scenario's leader (first of the
+        succession, then scenario order); ``rate_hz``: the controller rate; ``along``:
+        (k_x, lowest, highest airspeed command)."""
+        self.network = network
+        self.A = A
+        self.mode, self.rate_hz, self.timeout_s = mode, rate_hz, timeout_s
+        n = len(A)
+        self.order = np.array([leader] + [i for i in range(n) if i != leader], dtype=np.int64)
+        self.d = np.ascontiguousarray(offsets_m, dtype=float)
+        self.s = np.ascontiguousarray(along_slots_m, dtype=float)
+        self.along = np.array(along, dtype=float)
+
+    def reset(self) -> None:
+        """A new flight: every agent alive and fresh (the fleet knows its roster at the start)."""
+        n = len(self.A)
+        self.network.reset()
+        self.alive = np.ones(n, dtype=np.bool_)
+        self.landed = np.zeros(n, dtype=np.bool_)
+        self.fresh = np.zeros((n, n))
+        self.leader_of = self.order[0] * np.ones(n, dtype=np.int64)
+        self.payload = np.zeros((n, N_MSG + n))
+        self.vlaw, self.speed, self.hcons = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.age_used, self.n_used = np.full(n, math.nan), np.zeros(n)
+        self.tick = 0
+
+    def ended(self, i: int, landed: bool) -> None:
+        """Agent i's flight is over: landed, it says so; otherwise its radio is silent."""
+        if landed:
+            self.landed[i] = True
+        else:
+            self.alive[i] = False
+
+    def law(self, X: np.ndarray, fl: np.ndarray, r: np.ndarray, v: np.ndarray,
+            h0: np.ndarray, x0: np.ndarray, p: np.ndarray, ob: np.ndarray,
+            dt: float) -> None:
+        """Broadcast, listen, choose leaders, evaluate every agent's law (``vlaw``, ``speed``,
+        ``hcons``); an agent that has just become its own leader anchors its glide here."""
+        k = self.tick
+        for j in np.flatnonzero(self.alive):
+            self.fresh[j, j] = k
+        pack_messages(X, fl, self.landed, self.fresh, self.payload)
+        net = self.network
+        net.exchange(k, self.payload, self.alive)
+        update_fresh(net.held, net.sent_tick, self.fresh, self.alive, k)
+        before = self.leader_of.copy()
+        choose_leaders(self.fresh, self.order, k, self.rate_hz, self.timeout_s, self.leader_of)
+        for i in np.flatnonzero((self.leader_of != before)
+                                & (self.leader_of == np.arange(len(before)))):
+            h0[i], x0[i] = r[i], X[i, sig.X_]  # its own glide from where it is
+        measured_law(X, net.held, net.sent_tick, self.A, self.leader_of, k, self.rate_hz,
+                     self.timeout_s, self.mode, self.d, self.s, r, v, h0, x0, p, ob, dt,
+                     self.along, self.vlaw, self.speed, self.hcons, self.age_used,
+                     self.n_used, fl)
+        self.tick = k + 1
+
+    def telemetry(self) -> np.ndarray:
+        """Per agent, :data:`TELEMETRY`."""
+        return np.column_stack([self.age_used, self.n_used, self.leader_of.astype(float)])
