@@ -11,6 +11,7 @@ is wrong).
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -27,6 +28,9 @@ from coland.controllers.links import (
     link_key,
     uniform,
 )
+from coland.harness.scenario import ScenarioError, load_scenario
+from coland.harness.scenario.dispersion import sample_scenario
+from coland.harness.scenario.load import scenario_from_dict
 from coland.harness.scenario.validate import validate
 
 F = 40.0  # the shipped controller rate [Hz]
@@ -369,6 +373,98 @@ def test_nan_and_ranges_are_the_schemas_checks():
     assert "coordination.links.edge[0].loss: must be <= 1.0 (got 1.5)" in errs
     assert validate(LinksConfig(model="bursty"), P) == [
         "coordination.links.model: must be one of independent, gilbert_elliott (got 'bursty')"]
+
+
+# --- scenario files ------------------------------------------------------------------------
+
+FILE = """
+name = "links"
+[[agents]]
+id = "A1"
+altitude_m = 560.0
+[[agents]]
+id = "A2"
+altitude_m = 510.0
+[[agents]]
+id = "A3"
+altitude_m = 460.0
+[coordination]
+feedback = "measured"
+[coordination.links]
+latency_s = 0.3
+jitter_s = 0.1
+loss = 0.2
+model = "gilbert_elliott"
+[[coordination.links.edge]]
+from = "A2"
+to = "*"
+down_at_s = 100.0
+[[coordination.links.edge]]
+from = "A3"
+to = "A1"
+loss = 0.5
+"""
+
+
+def test_a_scenario_file_says_from_and_round_trips(tmp_path):
+    path = tmp_path / "links.toml"
+    path.write_text(FILE, encoding="utf-8")
+    sc = load_scenario(path)
+    links = sc.coordination.links
+    assert links.edge[0] == EdgeOverride(from_="A2", to="*", down_at_s=100.0)
+    assert links.params("A3", "A1") == LinkParams(latency_s=0.3, jitter_s=0.1, loss=0.5,
+                                                  model="gilbert_elliott")
+    d = sc.to_dict()
+    assert d["coordination"]["links"]["edge"][1] == {"from": "A3", "to": "A1", "loss": 0.5}
+    again = scenario_from_dict(json.loads(json.dumps(d)), "manifest.json", resolved=True)
+    assert again == sc and again.to_dict() == d
+
+
+def test_link_fields_are_dispersable(tmp_path):
+    text = FILE + """
+[dispersion]
+"coordination.links.latency_s" = { dist = "uniform", low = 0.0, high = 0.5 }
+"coordination.links.edge.1.loss" = { dist = "uniform", low = -0.2, high = 0.2 }
+"""
+    path = tmp_path / "links.toml"
+    path.write_text(text, encoding="utf-8")
+    sc = load_scenario(path)
+    for k in range(5):
+        s = sample_scenario(sc, 1, k)
+        links = s.scenario.coordination.links
+        assert links.latency_s == 0.3 + s.values["coordination.links.latency_s"]
+        assert links.edge[1].loss == 0.5 + s.values["coordination.links.edge.1.loss"]
+        assert 0.3 <= links.latency_s <= 0.8 and 0.3 <= links.edge[1].loss <= 0.7
+
+
+def bad_file(tmp_path, text: str, field: str, says: str) -> None:
+    """Loading ``text`` fails in one line: the file, then ``field``, then ``says``."""
+    path = tmp_path / "bad.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    msg = str(info.value)
+    assert msg.startswith(f"{path}: {field}: ") and says in msg and "\n" not in msg, msg
+
+
+@pytest.mark.parametrize(("old", "new", "field", "says"), [
+    ('from = "A3"', 'from_ = "A3"', "coordination.links.edge[1].from_",
+     "unknown key (expected one of: from, to, rate_hz"),
+    ('from = "A3"', 'from = "A9"', "coordination.links.edge[1].from",
+     "'A9' is not an agent id (agents: A1, A2, A3)"),
+    ('from = "A3"', "from = 3", "coordination.links.edge[1].from", "expected a string"),
+    ("loss = 0.5", "loss = nan", "coordination.links.edge[1].loss",
+     "must be a finite number (got nan)"),
+    ("loss = 0.2", "loss = 1.2", "coordination.links.loss", "must be <= 1.0 (got 1.2)"),
+    ("loss = 0.5", "loss = 0.9", "coordination.links.edge[1].loss",
+     "needs the bad state 0.9 of the time"),
+    ('to = "*"', 'to = "A2"', "coordination.links.edge[0].to", "is also its sender"),
+    ("jitter_s = 0.1", "jitter_s = 0.1\nburst = 3", "coordination.links.burst",
+     "unknown key"),
+])
+def test_bad_link_tables_fail_in_one_line(tmp_path, old, new, field, says):
+    assert old in FILE
+    bad_file(tmp_path, FILE.replace(old, new, 1), field, says)
 
 
 # --- cost -----------------------------------------------------------------------------------
