@@ -169,7 +169,8 @@ class EdgeOverride:
     """``[[coordination.links.edge]]``: other values for the links from ``from`` to ``to``
     (``"*"``: every agent); omitted fields keep the table's."""
 
-    from_: str = documented(ANY, doc="sending agent id ('*': every agent)")
+    from_: str = documented(ANY, doc="sending agent id ('*': every agent); written `from` "
+                                     "in a file (the Python field is from_)")
     to: str = documented(ANY, doc="receiving agent id ('*': every agent)")
     rate_hz: float | None = _override("rate_hz")
     latency_s: float | None = _override("latency_s")
