@@ -45,10 +45,14 @@ Readings and choices (the issue gives the fields, not their semantics):
   draws per link, because 2450 links × a block of draws is megabytes that the per-tick kernel
   would walk through out of cache (measured: 50 → 28 µs per tick for 2450 links) and refills
   are a Python loop over thousands of generators.
-* **Cost.** One compiled kernel per controller tick, O(links + messages delivered); the
-  history ring (the last messages of every sender) and the in-flight ring of each link have
-  power-of-two sizes so that indices are masks. Measured: see the report below the tests
-  (``tests/controllers/test_links.py::test_cost``).
+* **Cost.** One compiled kernel per controller tick, O(links + messages delivered × width);
+  the history ring (each sender's last messages) and each link's in-flight ring have
+  power-of-two sizes so that indices are masks. Measured (best of 5 × 800 ticks, 40 Hz,
+  8-column messages, complete graphs): 3 agents 1.5 µs per tick; 20 agents (380 links)
+  8.6 µs ideal, 5.8 µs degraded (10 Hz, 0.3 s + 0.1 s jitter, 20 % Gilbert–Elliott); 50
+  agents (2450 links) 46 µs ideal, 28 µs degraded. Ideal links deliver every message of every
+  link at every tick, and the copy into ``held`` is then the cost: ~0.9 ns per delivered column
+  (50 agents, 56 columns: 120 µs ideal, 23 µs at 10 Hz).
 """
 
 from __future__ import annotations
