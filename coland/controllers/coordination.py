@@ -186,10 +186,6 @@ class CoordinationConfig:
         if self.speed_min_mps >= self.speed_max_mps:
             return [f"{prefix}speed_min_mps: must be below speed_max_mps "
                     f"({self.speed_min_mps} >= {self.speed_max_mps})"]
-        if self.links is not None:
-            errs = self.links.errors(ids, prefix + "links.")
-            if errs:
-                return errs
         if self.graph == "custom":
             if len(self.adjacency) != n or any(len(row) != n for row in self.adjacency):
                 return [f"{prefix}adjacency: expected a {n} × {n} matrix for {n} agents"]

@@ -14,15 +14,27 @@ them. Every reading where the paper is silent:
 * **Dead reckoning.** A neighbour's altitude and position are extrapolated over the message's
   age with the vertical and ground speed it carried (ĥ_j = h_j + ḣ_j·age): with 0.3 s latency
   at 2.4 m/s of sink that is 0.7 m of altitude, worth more than the noise it adds.
-* **Consensus (eq. 11).** ṙ_i = −sink_glide + k Σ_j a_ij (ĥ_j − h_i) over the neighbours i
-  hears whose last message is younger than ``timeout_s`` and who have not landed; h_i is the
-  agent's own measured altitude; the agent's reference integrates ṙ_i within the same bounds
-  as in reference feedback (:mod:`coland.controllers.coordination`).
-* **Leader–follower (eq. 12).** r̈_i = λ2 (ḣ_L + Δv − v_i), Δv = (λ1/λ2) e within braking
-  reach, e = ĥ_L + d_i − d_L − h_i: the position error on the measured states, the damping on
-  the leader's broadcast vertical speed against the follower's own reference vertical speed
-  v_i (its measured ḣ would close a second loop through the aircraft's lag and carries the
-  sensor's noise into an acceleration).
+* **Consensus (eq. 11).** ṙ_i = v̄_i + k Σ_j a_ij (ĥ_j − h_i) over the neighbours i hears
+  whose last message is younger than ``timeout_s`` and who have not landed; h_i is the agent's
+  own measured altitude, v̄_i = Σ_j a_ij v_j / Σ_j a_ij the mean of those neighbours' broadcast
+  reference vertical speeds (−sink_glide when it hears nobody); the agent's reference
+  integrates ṙ_i within the same bounds as in reference feedback
+  (:mod:`coland.controllers.coordination`). Why v̄ and not the nominal sink of reference
+  feedback: the leader's geometric glide sinks at its *ground* speed times tan γ (2.15 m/s in a
+  5 m/s headwind against the nominal 2.41), and a fixed nominal term needs a standing error
+  (k · Δh = 0.26 m/s, Δh ≈ 2.6 m) to follow it; measured on the nominal sample of
+  ``scenario1-measured``: consensus error RMS 5.08 m with the nominal term, 1.57 m with v̄.
+  Dead reckoning uses the same broadcast reference vertical speed (smooth; the measured ḣ
+  carries the turbulence).
+* **Leader–follower (eq. 12).** r̈_i = λ2 (v_L + Δv − v_i), Δv = (λ1/λ2) e within braking
+  reach, e = ĥ_L + d_i − d_L − r_i: the follower's reference is pulled onto the leader's
+  measured (broadcast, dead-reckoned) altitude; v_L is the leader's broadcast reference vertical
+  speed and v_i the follower's own. Closing this second-order loop through the follower's own
+  measured altitude instead (e = ĥ_L + … − h_i) puts the aircraft's ≈1 s path lag inside it:
+  on the nominal sample of ``scenario2-measured`` the followers lagged the leader's obstacle
+  climb by 13 m and overshot it by 16 m (consensus error RMS 6.2 m, spread 4.8 s; 4.1 m and
+  0.9 s with r_i; λ1 = 1…2, λ2 = 2…4 did not help). The consensus law is first order and keeps
+  h_i (with r_i its RMS error rose from 1.6 to 3.6 m on ``scenario1-measured``).
 * **Along-track timing (issue 12 §3).** Vertical agreement makes agents touch down at the same
   time but, from dispersed along-track starts, at different points of the runway, and the
   flare plans its touchdown from the ground track. Each follower therefore commands its
@@ -61,8 +73,8 @@ from coland.controllers.jit import kernel
 from coland.controllers.links import Network
 
 #: the message each agent broadcasts, then one heartbeat column per agent of the fleet
-MSG = ("x_m", "h_m", "hdot_mps", "ground_speed_mps", "status")
-M_X, M_H, M_HDOT, M_GS, M_STATUS = range(len(MSG))
+MSG = ("x_m", "h_m", "hdot_mps", "ground_speed_mps", "status", "hdot_ref_mps")
+M_X, M_H, M_HDOT, M_GS, M_STATUS, M_VREF = range(len(MSG))
 N_MSG = len(MSG)
 #: ``status`` values
 ST_FLYING, ST_FLARING, ST_LANDED = 0.0, 1.0, 2.0
@@ -73,14 +85,16 @@ TELEMETRY = ("link_age_max_s", "neighbours_heard", "leader_index")
 
 @kernel
 def pack_messages(X: np.ndarray, fl: np.ndarray, landed: np.ndarray, fresh: np.ndarray,
-                  payload: np.ndarray) -> None:
-    """Every agent's broadcast (layout :data:`MSG` + heartbeats) from its measured state."""
+                  v: np.ndarray, payload: np.ndarray) -> None:
+    """Every agent's broadcast (layout :data:`MSG` + heartbeats) from its measured state and
+    its reference's vertical speed ``v``."""
     n = X.shape[0]
     for j in range(n):
         payload[j, M_X] = X[j, sig.X_]
         payload[j, M_H] = X[j, sig.H]
         payload[j, M_HDOT] = X[j, sig.HDOT]
         payload[j, M_GS] = fl[j, GROUND_SPEED]
+        payload[j, M_VREF] = v[j]
         payload[j, M_STATUS] = (ST_LANDED if landed[j] else
                                 ST_FLARING if fl[j, FLARING] > 0.0 else ST_FLYING)
         for k in range(n):
@@ -156,16 +170,16 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
                 acc = min(max(acc, -max_acc), max_acc)
                 vlaw[i] = v[i] + acc * dt
                 continue
-            hL = held[i, L, M_H] + held[i, L, M_HDOT] * age
+            hL = held[i, L, M_H] + held[i, L, M_VREF] * age
             xL = held[i, L, M_X] + held[i, L, M_GS] * age
             hcons[i] = hL + d[i] - d[L]
-            e = hcons[i] - h_i
+            e = hcons[i] - r[i]
             if lam2 > 0.0:
                 dv = lam1 / lam2 * e
                 reach = math.sqrt(0.5 * 2.0 * max_acc * abs(e))
-                acc = lam2 * (held[i, L, M_HDOT] + min(max(dv, -reach), reach) - v[i])
+                acc = lam2 * (held[i, L, M_VREF] + min(max(dv, -reach), reach) - v[i])
             else:
-                acc = lam1 * e + lam2 * (held[i, L, M_HDOT] - v[i])
+                acc = lam1 * e + lam2 * (held[i, L, M_VREF] - v[i])
             acc = min(max(acc, -max_acc), max_acc)
             vlaw[i] = v[i] + acc * dt
             ex = xL - s_along[i] + s_along[L] - x_i
@@ -175,15 +189,17 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
             u = 0.0
             ex = 0.0
             w = 0.0
+            vbar = 0.0
             for j in range(n):
                 if A[i, j] <= 0.0 or sent[i, j] < 0:
                     continue
                 age = (tick - sent[i, j]) / rate_hz
                 if age > timeout_s or held[i, j, M_STATUS] == ST_LANDED:
                     continue
-                hj = held[i, j, M_H] + held[i, j, M_HDOT] * age
+                hj = held[i, j, M_H] + held[i, j, M_VREF] * age
                 xj = held[i, j, M_X] + held[i, j, M_GS] * age
                 u += A[i, j] * (hj - h_i)
+                vbar += A[i, j] * held[i, j, M_VREF]
                 ex += A[i, j] * ((xj + s_along[j]) - (x_i + s_along[i]))
                 w += A[i, j]
                 n_used[i] += 1.0
@@ -191,7 +207,7 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
                     age_used[i] = age
                 if j == L:
                     hcons[i] = hj
-            vi = -sink_g + k_c * u
+            vi = (vbar / w if w > 0.0 else -sink_g) + k_c * u
             vlaw[i] = min(max(vi, v[i] - max_acc * dt), v[i] + max_acc * dt)
             ex = ex / w if w > 0.0 else 0.0
         if fl[i, FLARING] <= 0.0 and k_x > 0.0:  # along track, out of the flare
@@ -247,7 +263,7 @@ class MeasuredFeedback:
         k = self.tick
         for j in np.flatnonzero(self.alive):
             self.fresh[j, j] = k
-        pack_messages(X, fl, self.landed, self.fresh, self.payload)
+        pack_messages(X, fl, self.landed, self.fresh, v, self.payload)
         net = self.network
         net.exchange(k, self.payload, self.alive)
         update_fresh(net.held, net.sent_tick, self.fresh, self.alive, k)

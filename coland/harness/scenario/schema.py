@@ -227,6 +227,9 @@ class Scenario:
             errors.append(f"coordination.graph: {c.graph!r} has no effect in mode {c.mode!r} "
                           "(only consensus, and leader_follower with feedback = 'measured', "
                           "use the graph)")
+        if c.links is not None and self.agents:
+            errors += c.links.errors(self.agent_ids, "coordination.links.",
+                                     self.rate_hz / self.controller.rate_divisor)
         if c.feedback == "measured" and not (
                 c.speed_min_mps <= self.glide.speed_mps <= c.speed_max_mps):
             errors.append(f"coordination.speed_min_mps: the band {c.speed_min_mps}.."
