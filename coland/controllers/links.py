@@ -362,10 +362,14 @@ class Network:
         return [(int(i), int(j)) for j, i in self._I[:, :2]]
 
     def reset(self) -> None:
-        """Forget every message: nothing held, nothing in flight, every link's chain unstarted."""
+        """Forget every message: nothing held, nothing in flight, every link's chain unstarted
+        (``held`` and ``sent_tick`` are cleared in place: references to them stay valid)."""
         n, w, L = self.n, self.width, len(self._I)
-        self.held = np.full((n, n, w), np.nan)
-        self.sent_tick = np.full((n, n), -1, dtype=np.int64)
+        if not hasattr(self, "held"):
+            self.held = np.empty((n, n, w))
+            self.sent_tick = np.empty((n, n), dtype=np.int64)
+        self.held.fill(np.nan)
+        self.sent_tick.fill(-1)
         self._hist = np.zeros((n, self._H, w))
         self._arrive = np.full((L, self._C), -1, dtype=np.int64)
         self._sent_at = np.zeros((L, self._C), dtype=np.int64)

@@ -46,11 +46,15 @@ def complete(n: int) -> np.ndarray:
 
 
 def fly(cfg: LinksConfig | None, n: int = 2, ticks: int = 400, *, seed: int = 0,
-        hears: np.ndarray | None = None, alive=None, record: bool = False):
-    """Exchange ``ticks`` ticks; payload[j] = (tick, j). Returns the network and, with
-    ``record``, sent_tick after every tick (ticks × n × n)."""
+        hears: np.ndarray | None = None, alive=None, record: bool = False,
+        net: Network | None = None):
+    """Exchange ``ticks`` ticks; payload[j] = (tick, j). Returns the network (``net``, reset,
+    or a new one) and, with ``record``, sent_tick after every tick (ticks × n × n)."""
     A = complete(n) if hears is None else hears
-    net = Network(cfg, ids(n), A, seed, F, 2)
+    if net is None:
+        net = Network(cfg, ids(n), A, seed, F, 2)
+    else:
+        net.reset()
     out = []
     for t in range(ticks):
         P = np.column_stack([np.full(n, float(t)), np.arange(n, dtype=float)])
@@ -283,8 +287,12 @@ def test_same_seed_same_bytes_other_seed_other_draws():
     assert a.held.tobytes() == b.held.tobytes()
     _, rc = fly(CFG, 4, 300, seed=6, record=True)
     assert ra.tobytes() != rc.tobytes()
+    held, sent = a.held, a.sent_tick
     a.reset()
-    assert (a.sent_tick == -1).all() and np.isnan(a.held).all()
+    assert a.held is held and a.sent_tick is sent  # cleared in place
+    assert (sent == -1).all() and np.isnan(held).all()
+    _, rd = fly(CFG, 4, 300, seed=5, record=True, net=a)  # the same flight again
+    assert rd.tobytes() == ra.tobytes()
 
 
 def test_a_link_does_not_depend_on_the_graph_or_who_is_alive():
