@@ -469,6 +469,12 @@ def bad_file(tmp_path, text: str, field: str, says: str) -> None:
     ('to = "*"', 'to = "A2"', "coordination.links.edge[0].to", "is also its sender"),
     ("jitter_s = 0.1", "jitter_s = 0.1\nburst = 3", "coordination.links.burst",
      "unknown key"),
+    ("latency_s = 0.3", "latency_s = 0.3\nrate_hz = 15.0", "coordination.links.rate_hz",
+     "15 Hz does not divide the controller rate 40 Hz"),  # 120 Hz / rate_divisor 3
+    ("loss = 0.5", "loss = 0.5\nrate_hz = 0.3", "coordination.links.edge[1].rate_hz",
+     "0.3 Hz does not divide the controller rate 40 Hz"),
+    ('model = "gilbert_elliott"', 'model = "gilbert_elliott"\ndown_at_s = -0.2',
+     "coordination.links.down_at_s", "must be -1 (never) or a time >= 0"),
 ])
 def test_bad_link_tables_fail_in_one_line(tmp_path, old, new, field, says):
     assert old in FILE
