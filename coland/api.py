@@ -219,7 +219,11 @@ def simulate(scenario: Scenario | str | Path, *, controller: str | Controller | 
     wall = time.perf_counter() - t0
 
     df = sim.telemetry()
-    return Flight(scenario=sc, telemetry=df, metrics=metrics_for(df, sc), outcome=outcome,
+    metrics = metrics_for(df, sc)
+    links = getattr(sim.stack.reference, "link_stats", None)
+    if links is not None and links():  # measured feedback: what every link carried
+        metrics["links"] = links()
+    return Flight(scenario=sc, telemetry=df, metrics=metrics, outcome=outcome,
                   wall_time_s=wall, source=source if instance is None else "python controller",
                   controller_instance="" if instance is None else _class_name(instance),
                   sample=drawn)

@@ -4,7 +4,7 @@ every key. Definitions and units are in :mod:`coland.analysis.metrics`."""
 
 from __future__ import annotations
 
-from typing import TypedDict
+from typing import NotRequired, TypedDict
 
 
 class AgentMetrics(TypedDict):
@@ -60,8 +60,22 @@ class FleetMetrics(TypedDict):
     verdict: Verdict
 
 
+class LinkMetrics(TypedDict):
+    """What one link carried (measured feedback; :class:`coland.controllers.links.LinkStats`):
+    messages put on it and delivered, their mean latency, and the mean age of the message the
+    receiver held [s]."""
+
+    sent: int
+    delivered: int
+    delivered_fraction: float
+    mean_latency_s: float
+    mean_age_s: float
+
+
 class Metrics(TypedDict):
-    """Per-agent and fleet metrics of one flight."""
+    """Per-agent and fleet metrics of one flight; ``links`` (measured feedback only): per link,
+    keyed ``"A1->A2"`` (sender -> receiver)."""
 
     agents: dict[str, AgentMetrics]
     fleet: FleetMetrics
+    links: NotRequired[dict[str, LinkMetrics]]

@@ -70,7 +70,7 @@ from coland.controllers.flare import (
     track_ground_speed,
 )
 from coland.controllers.glide import GlideConfig, own_glide
-from coland.controllers.graph import GRAPHS, adjacency, cut_off
+from coland.controllers.graph import SHAPES, adjacency, cut_off, fitted_gain, geometric_errors
 from coland.controllers.jit import kernel
 from coland.controllers.links import LinksConfig, Network
 from coland.controllers.measured import N_MSG, MeasuredFeedback
@@ -121,7 +121,14 @@ class CoordinationConfig:
 
     mode: str = choice("consensus", MODES, doc="coordination law")
     leader: str = documented("", doc="id of the leading agent ('' = the first agent)")
-    graph: str = choice("complete", GRAPHS, doc="communication graph")
+    graph: str = choice("complete", SHAPES, doc="communication graph")
+    radius_m: float = ranged(0.0, 0.0, 1e6,
+                             doc="graph = 'geometric': agent i hears j when their initial (x, "
+                                 "lane offset, altitude) are at most radius_m apart [m]")
+    consensus_time_s: float = ranged(0.0, 0.0, 1000.0,
+                                     doc="time constant the consensus gain is fitted to over "
+                                         "the graph [s] (0 = k_consensus_ps as given; "
+                                         "controllers/graph.py fitted_gain)")
     adjacency: tuple[tuple[float, ...], ...] = documented(
         (), doc="n × n matrix a_ij >= 0 (agent i hears j) for graph = 'custom'")
     k_consensus_ps: float = ranged(0.1, 0.0, 10.0, doc="consensus gain k of eq. 11 [1/s]")
@@ -163,12 +170,22 @@ class CoordinationConfig:
         """Index of the leader among ``agent_ids`` (the first agent when ``leader`` is '')."""
         return list(agent_ids).index(self.leader) if self.leader else 0
 
-    def adjacency_matrix(self, agent_ids: Sequence[str]) -> np.ndarray:
-        """The n × n "hears" matrix of this graph for these agents."""
+    def adjacency_matrix(self, agent_ids: Sequence[str],
+                         positions: Sequence[Sequence[float]] | None = None) -> np.ndarray:
+        """The n × n "hears" matrix of this graph for these agents (``positions``: each
+        agent's initial (x, lane offset, altitude), for ``geometric``)."""
         return adjacency(self.graph, len(agent_ids), self.leader_index(agent_ids),
-                         self.adjacency)
+                         self.adjacency, positions, self.radius_m or None)
 
-    def errors(self, agent_ids: Sequence[str], prefix: str = "coordination.") -> list[str]:
+    def gain(self, A: np.ndarray, leader: int, dt_s: float) -> float:
+        """The consensus gain k flown: ``k_consensus_ps``, or fitted to the graph when
+        ``consensus_time_s`` > 0 (:func:`coland.controllers.graph.fitted_gain`)."""
+        if self.consensus_time_s > 0.0 and self.mode == "consensus":
+            return fitted_gain(A, leader, self.consensus_time_s, dt_s, max_gain=10.0)
+        return self.k_consensus_ps
+
+    def errors(self, agent_ids: Sequence[str], prefix: str = "coordination.",
+               positions: Sequence[Sequence[float]] | None = None) -> list[str]:
         """What makes this configuration unflyable for these agents (one message per field)."""
         ids = list(agent_ids)
         n = len(ids)
@@ -186,6 +203,18 @@ class CoordinationConfig:
         if self.speed_min_mps >= self.speed_max_mps:
             return [f"{prefix}speed_min_mps: must be below speed_max_mps "
                     f"({self.speed_min_mps} >= {self.speed_max_mps})"]
+        if self.graph == "geometric" and self.radius_m <= 0.0:
+            return [f"{prefix}radius_m: must be > 0 for graph = 'geometric'"]
+        if self.graph != "geometric" and self.radius_m > 0.0:
+            return [f"{prefix}radius_m: given, but graph is not 'geometric'"]
+        if self.consensus_time_s > 0.0 and self.mode != "consensus":
+            return [f"{prefix}consensus_time_s: has no effect in mode {self.mode!r} (only "
+                    "consensus has a consensus gain)"]
+        if self.graph == "geometric":
+            msgs = geometric_errors(positions, self.radius_m, ids, self.leader_index(ids),
+                                    prefix)
+            if msgs:
+                return msgs
         if self.graph == "custom":
             if len(self.adjacency) != n or any(len(row) != n for row in self.adjacency):
                 return [f"{prefix}adjacency: expected a {n} × {n} matrix for {n} agents"]
@@ -199,7 +228,7 @@ class CoordinationConfig:
         if self.mode != "consensus":
             return []
         L = self.leader_index(ids)
-        lost = cut_off(self.adjacency_matrix(ids), L)
+        lost = cut_off(self.adjacency_matrix(ids, positions), L)
         if lost:
             return [f"{prefix}graph: not connected: {', '.join(ids[i] for i in lost)} cannot "
                     f"hear the leader {ids[L]} through the graph"]
@@ -323,13 +352,15 @@ class Coordinator:
     def __init__(self, config: CoordinationConfig, glide: GlideConfig, agent_ids: Sequence[str],
                  offsets_m: Sequence[float], dt_s: float,
                  obstacle: tuple[float, float, float, float] | None = None, *,
-                 seed: int = 0, along_slots_m: Sequence[float] | None = None) -> None:
+                 seed: int = 0, along_slots_m: Sequence[float] | None = None,
+                 positions: Sequence[Sequence[float]] | None = None) -> None:
         """``offsets_m``: each agent's height above the leader (leader–follower); ``dt_s``: the
         controller step; ``obstacle``: (x, top, length, clearance margin) of the ground
         obstacle, if any. Mode ``none``: every agent guides itself along its own glide (the
         leader's law), with the obstacle's push and the flare. Measured feedback: ``seed``
         seeds the links (one stream per link), ``along_slots_m``: each agent's along-track slot
-        behind the leader (leader–follower)."""
+        behind the leader (leader–follower). ``positions``: each agent's initial (x, lane
+        offset, altitude) (``geometric`` graphs)."""
         self.config = config
         self.mode = {"consensus": CONSENSUS, "leader_follower": LEADER_FOLLOWER,
                      "none": NONE}[config.mode]
@@ -339,7 +370,11 @@ class Coordinator:
         P = config
         sink_g = glide.speed_mps * math.sin(math.radians(-glide.gamma_deg))
         tau = P.flare_height_m / max(sink_g - P.touchdown_sink_mps, 1e-6)
-        self._pvec = np.array([P.k_consensus_ps, P.lambda1_ps2, P.lambda2_ps, P.k_obstacle,
+        self._A = np.ascontiguousarray(config.adjacency_matrix(agent_ids, positions),
+                                       dtype=float)
+        #: the consensus gain flown (fitted to the graph when consensus_time_s > 0)
+        self.k_consensus_ps = config.gain(self._A, self.leader, dt_s)
+        self._pvec = np.array([self.k_consensus_ps, P.lambda1_ps2, P.lambda2_ps, P.k_obstacle,
                                P.obstacle_radius_m, math.tan(math.radians(glide.gamma_deg)),
                                glide.speed_mps, P.max_sink_mps, P.max_climb_mps,
                                P.max_accel_mps2, tau, P.touchdown_sink_mps * tau,
@@ -347,7 +382,6 @@ class Coordinator:
         self._ob = (np.zeros(5) if obstacle is None
                     else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2],
                                    obstacle[3]]))
-        self._A = np.ascontiguousarray(config.adjacency_matrix(agent_ids), dtype=float)
         self._d = np.ascontiguousarray(offsets_m, dtype=float)
         self._none = np.zeros(0)
         self._ids = list(agent_ids)
@@ -411,9 +445,15 @@ class Coordinator:
         """Per agent, the columns of :attr:`TELEMETRY` (measured feedback only)."""
         return self._mf.telemetry() if self._mf is not None else np.zeros((len(self._r), 0))
 
-    def link_stats(self) -> dict[str, dict[str, float]]:
-        """Per link (measured feedback): delivered fraction and mean age; empty otherwise."""
-        return {} if self._mf is None else self._mf.network.stats().by_link(self._ids)
+    def link_stats(self) -> dict[str, dict[str, float | None]]:
+        """Per link (measured feedback), keyed ``"A1->A2"``: messages sent and delivered,
+        delivered fraction, mean latency and mean age of the held message (None: none was
+        delivered); empty otherwise."""
+        if self._mf is None:
+            return {}
+        return {link: {k: (None if isinstance(v, float) and math.isnan(v) else v)
+                       for k, v in values.items()}
+                for link, values in self._mf.network.stats().by_link(self._ids).items()}
 
     def reference(self, X: np.ndarray, t_s: float) -> np.ndarray:
         """The reference matrix at time ``t_s``: advanced by one controller step when time has

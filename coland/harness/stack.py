@@ -118,4 +118,5 @@ def build_reference(sc: Scenario) -> Coordinator:
     obstacle = None if ob is None else (ob.x_m, ob.top_m, ob.length_m, ob.clearance_margin_m)
     return Coordinator(c, sc.glide, sc.agent_ids, [a.offset_m for a in sc.agents],
                        sc.dt_s * sc.controller.rate_divisor, obstacle, seed=sc.seed,
-                       along_slots_m=[a.along_slot_m for a in sc.agents])
+                       along_slots_m=[a.along_slot_m for a in sc.agents],
+                       positions=sc.agent_positions)

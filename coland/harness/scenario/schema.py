@@ -236,7 +236,7 @@ class Scenario:
                           f"{c.speed_max_mps} m/s must contain the glide speed "
                           f"{self.glide.speed_mps} m/s")
         if self.agents:
-            errors += self.coordination.errors(self.agent_ids)
+            errors += self.coordination.errors(self.agent_ids, positions=self.agent_positions)
         errors += self.atmosphere.errors(self.agent_ids)
         for i, f in enumerate(self.faults):
             errors += f.errors(f"faults[{i}].", self.agent_ids)
@@ -255,6 +255,11 @@ class Scenario:
     def n_ticks(self) -> int:
         """Number of base ticks in ``duration_s`` (rounded to the nearest tick)."""
         return round(self.duration_s * self.rate_hz)
+
+    @property
+    def agent_positions(self) -> list[tuple[float, float, float]]:
+        """Every agent's initial (x, lane offset, altitude) [m] (a geometric graph's nodes)."""
+        return [(a.x_m, a.lane_offset_m, a.altitude_m) for a in self.agents]
 
     @property
     def agent_ids(self) -> tuple[str, ...]:
