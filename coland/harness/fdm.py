@@ -90,6 +90,7 @@ _WRITE = (
 assert len(_WRITE) == len(sig.CMD)
 _GET = jsbsim.FGPropertyNode.get_double_value
 _SET = jsbsim.FGPropertyNode.set_double_value
+GET_DOUBLE = _GET  # a property node's value (``GET_DOUBLE(node)``), for the tick loop
 
 
 class AircraftNotFoundError(ValueError):
@@ -371,6 +372,7 @@ class BatchIO:
         # command inputs of every agent, then every agent's elevator-trim property
         self._write = ([n for a in sel for n in a._write_nodes] + [a._trim_node for a in sel])
         self._contact = [a._contact_node for a in sel]
+        self.contacts = self._contact  # each agent's contact flag node (> 0: touches)
         self._offset = np.array([a.offset for a in sel]).reshape(len(sel), len(sig.STATE))
         self._no_offset = np.zeros((len(sel), len(EXTRA)))
         self._wscale = np.array([k for _, k in _WRITE])

@@ -24,7 +24,9 @@ One controller period, for all agents together, at t = tick · dt:
    strikes are caught at the tick they happen. The agent's last row is its state at the last
    tick before the contact (kept at every tick below 3 m): after the step that made contact the
    gear force has already slowed the sink, so that row is the honest touchdown state.
-Steps 5–6 repeat for every FDM tick of the period.
+Steps 5–6 repeat for every FDM tick of the period, agent by agent (:mod:`.period`: each FDM
+runs through the period before the next starts, then rows and contacts are replayed in tick
+order: the same bytes as tick by tick, and a cost per agent-tick flat in the fleet's size).
 
 Control effort J1 = ∫(δe − δe_trim)² dt, J2 = ∫(δT − δT_trim)² dt is integrated in the
 aircraft's FCS at the full rate (see the aircraft XML), from the equilibrium at the agent's
@@ -36,7 +38,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -47,6 +48,8 @@ from coland.harness.atmosphere import Atmosphere
 from coland.harness.events import Events
 from coland.harness.fdm import EXTRA, BatchIO
 from coland.harness.fleet import Fleet, trim_schedule
+from coland.harness.outcome import Outcome, StepResult
+from coland.harness.period import step_agent_major
 from coland.harness.scenario import Scenario
 from coland.harness.sensors import Sensors
 from coland.harness.stack import Stack, build_stack
@@ -60,43 +63,6 @@ from coland.harness.termination import (
     envelope_arrays,
     envelope_kernel,
 )
-from coland.harness.trim import TrimPoint
-
-
-@dataclass
-class Outcome:
-    """What a flight ended with, per agent (in scenario order)."""
-
-    termination: list[str]
-    end_tick: list[int]
-    trims: list[TrimPoint]
-    min_obstacle_clearance_m: list[float | None] = field(default_factory=list)
-    #: per ``scenario.faults`` entry: the tick it struck at (None: it never struck)
-    fault_ticks: list[int | None] = field(default_factory=list)
-    #: per ``scenario.atmosphere.gusts`` entry, per agent: the tick it started on that agent
-    #: (None: not on that agent, or never)
-    gust_ticks: list[list[int | None]] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class StepResult:
-    """What one ``Simulator.step()`` reports, per agent in scenario order.
-
-    ``terminated[i]``: agent i's flight ended by itself (landed, crash, strike, divergence);
-    ``truncated[i]``: it was stopped by the time limit; ``status[i]``: ``flying`` or the
-    termination reason. ``done``: no agent flies any more (the run is over).
-    """
-
-    tick: int
-    time_s: float
-    status: tuple[str, ...]
-    terminated: np.ndarray
-    truncated: np.ndarray
-
-    @property
-    def done(self) -> bool:
-        """Whether every agent's flight has ended."""
-        return bool(np.all(self.terminated | self.truncated))
 
 
 def _probes(controllers: Sequence[Controller]) -> tuple[list[tuple[Controller, int, int]],
@@ -159,6 +125,7 @@ class Simulator:
         self._XE = np.zeros((n, len(EXTRA)))
         self._active = list(range(n))
         self._io = BatchIO(agents, self._active)
+        self._one = [BatchIO(agents, [i]) for i in range(n)]  # per agent (agent-major ticks)
         self._io.read_state(self._X)
         self._sensors = (None if sc.sensors is None else
                          Sensors(sc.sensors, sc.seed, n, sc.rate_hz // sc.controller.rate_divisor,
@@ -200,27 +167,23 @@ class Simulator:
             raise RuntimeError("call reset() before step()")
         if self._closed:
             raise RuntimeError("the flight is over: call reset() to fly again")
-        sc = self.scenario
-        cdiv, n_ticks = sc.controller.rate_divisor, sc.n_ticks
-        while True:
-            stop = self._advance(self._tick)
-            self._tick += 1
-            if stop or self._tick > n_ticks:
-                self._close()
-                break
-            if self._tick % cdiv == 0:
-                break
+        stop = self._period(self._tick)
+        if stop >= 0:
+            self._tick = stop + 1
+            self._close()
+        else:
+            self._tick += self._cdiv
         return self._result()
 
     def run(self) -> Outcome:
         """Reset, fly to the end and return the outcome (the same ticks as stepping to the end,
         without a StepResult per controller period)."""
         self.reset()
-        advance = self._advance
-        tick, n_ticks = 0, self.scenario.n_ticks
-        while not advance(tick) and tick < n_ticks:
-            tick += 1
-        self._tick = tick + 1
+        period, cdiv = self._period, self._cdiv
+        tick = 0
+        while (stop := period(tick)) < 0:
+            tick += cdiv
+        self._tick = stop + 1
         self._close()
         return self.outcome()
 
@@ -291,34 +254,65 @@ class Simulator:
         for c, start, k in self._probes:
             G[:, start:start + k] = c.telemetry()
 
+    def _period(self, t0: int) -> int:
+        """The controller period of ticks t0 … t0 + cdiv − 1 (t0 a controller tick): the tick
+        the flight stopped at (no agent left, or the time limit), or −1 when it goes on.
+
+        Agent-major (module note) unless a fault or gust is still to come or a jam still moves
+        (they fire per tick, across agents): then tick by tick."""
+        if self._control(t0):
+            return t0
+        end = min(t0 + self._cdiv, self._n_ticks + 1)
+        ev = self._ev
+        if ev.pending or ev.jams or end - t0 == 1:
+            for tick in range(t0, end):
+                if self._tick_major(tick):
+                    return tick
+            return -1
+        return self._agent_major(t0, end)
+
     def _advance(self, tick: int) -> bool:
-        """One FDM tick; True when the flight is over (no agent left, or the time limit)."""
+        """One FDM tick, tick-major; True when the flight is over (no agent left, or the time
+        limit)."""
+        if tick % self._cdiv == 0 and self._control(tick):
+            return True
+        return self._tick_major(tick)
+
+    def _control(self, tick: int) -> bool:
+        """Steps 1–4 at a controller tick; True when no agent is left."""
         agents = self.fleet.agents
-        cdiv, ldiv, dt, n_ticks = self._cdiv, self._ldiv, self._dt, self._n_ticks
-        X, XE, active, rec, ev = self._X, self._XE, self._active, self._rec, self._ev
-        if tick % cdiv == 0:
-            self._io.read_state(X)
-            if envelope_kernel(X, self._io.rows, self._lim, self._obst, self._clearance,
-                               self._codes):
-                for i in [int(r) for r in self._io.rows if self._codes[r]]:
-                    self._finish(i, tick, ENVELOPE_REASONS[self._codes[i]])
-                    active.remove(i)
-                if not active:
-                    return True
-                self._io = BatchIO(agents, active)
-            if self._air.sheared:  # the wind at each agent's height, held to the next tick
-                self._air.write_wind(agents, self._io.rows, X[:, sig.H])
-            Xm = X if self._sensors is None else self._sensors.measure(X, self._io.rows,
-                                                                       tick // cdiv)
-            self._R = R = self.stack.reference.reference(Xm, tick * dt)
-            if self._missed is not None and self._missed_approach(Xm, tick):
+        cdiv, dt = self._cdiv, self._dt
+        X, active, ev = self._X, self._active, self._ev
+        self._io.read_state(X)
+        if envelope_kernel(X, self._io.rows, self._lim, self._obst, self._clearance,
+                           self._codes):
+            for i in [int(r) for r in self._io.rows if self._codes[r]]:
+                self._finish(i, tick, ENVELOPE_REASONS[self._codes[i]])
+                active.remove(i)
+            if not active:
                 return True
-            for c in self.stack.controllers:
-                c.step(Xm, R, self._U, dt * cdiv)
-            clip_kernel(self._U)
-            self._io.write(self._U, R)  # and R's trim: J1, J2 count from the equilibrium here
-            for struck in ev.struck:  # commands a fault holds override the controllers'
-                struck.hold()
+            self._io = BatchIO(agents, active)
+        if self._air.sheared:  # the wind at each agent's height, held to the next tick
+            self._air.write_wind(agents, self._io.rows, X[:, sig.H])
+        Xm = X if self._sensors is None else self._sensors.measure(X, self._io.rows,
+                                                                   tick // cdiv)
+        self._R = R = self.stack.reference.reference(Xm, tick * dt)
+        if self._missed is not None and self._missed_approach(Xm, tick):
+            return True
+        for c in self.stack.controllers:
+            c.step(Xm, R, self._U, dt * cdiv)
+        clip_kernel(self._U)
+        self._io.write(self._U, R)  # and R's trim: J1, J2 count from the equilibrium here
+        for struck in ev.struck:  # commands a fault holds override the controllers'
+            struck.hold()
+        return False
+
+    def _tick_major(self, tick: int) -> bool:
+        """Steps 5–6 of one FDM tick for every agent (after :meth:`_control` at a controller
+        tick); True when the flight is over."""
+        agents = self.fleet.agents
+        cdiv, ldiv, n_ticks = self._cdiv, self._ldiv, self._n_ticks
+        X, XE, active, rec, ev = self._X, self._XE, self._active, self._rec, self._ev
         if ev.pending:
             ev.fire(tick, agents, self._status, self._U)
         if ev.jams:
@@ -342,27 +336,70 @@ class Simulator:
         for run in io.steppers:
             run()
         if io.any_contact():
-            touched = io.contact_rows()
-            one = BatchIO(agents, touched)
-            one.read_state(X)
-            one.read_extra(XE)
-            for i in touched:
-                if near is not None and i in low:
-                    # classify on the contact flags, but log and measure the last state before
-                    # the wheels touched: after the step the gear force has already acted
-                    reason = classify_contact(self._Xpre[i], XE[i], self._max_sink)
-                    X[i], XE[i] = self._Xpre[i], self._XEpre[i]
-                    self._finish(i, tick, reason, read=False)
-                else:
-                    reason = classify_contact(X[i], XE[i], self._max_sink)
-                    self._finish(i, tick + 1, reason, read=False)
-                active.remove(i)
-            if not active:
+            if self._touched(tick, io.contact_rows(), low if near is not None else []):
                 return True
             self._io = BatchIO(agents, active)
             self._low = [i for i in low if i in active]
             self._near = BatchIO(agents, self._low) if self._low else None
         return False
+
+    def _touched(self, tick: int, touched: list[int], low: list[int]) -> bool:
+        """End the agents whose wheels or structure touched in the step of ``tick`` (their FDMs
+        still just after that step); ``low``: the agents whose state before it was kept. True
+        when no agent is left."""
+        X, XE, active = self._X, self._XE, self._active
+        one = BatchIO(self.fleet.agents, touched)
+        one.read_state(X)
+        one.read_extra(XE)
+        for i in touched:
+            if i in low:
+                # classify on the contact flags, but log and measure the last state before
+                # the wheels touched: after the step the gear force has already acted
+                reason = classify_contact(self._Xpre[i], XE[i], self._max_sink)
+                X[i], XE[i] = self._Xpre[i], self._XEpre[i]
+                self._finish(i, tick, reason, read=False)
+            else:
+                reason = classify_contact(X[i], XE[i], self._max_sink)
+                self._finish(i, tick + 1, reason, read=False)
+            active.remove(i)
+        return not active
+
+    def _agent_major(self, t0: int, end: int) -> int:
+        """Steps 5–6 for the ticks t0 … end − 1 of one controller period, agent by agent: each
+        FDM runs through the whole period (its contact checked after every step) before the
+        next one starts, then the period's rows and contacts are replayed in tick order, so
+        the recorder, the reference's ``agent_ended`` and the snapshots see exactly what tick
+        by tick would give (module note). The tick it stopped at, or −1."""
+        X, XE, active, rec, n_ticks = self._X, self._XE, self._active, self._rec, self._n_ticks
+        ldiv = self._ldiv
+        last = min(end, n_ticks)  # the last tick stepped is last − 1
+        logs = ([t for t in range(t0 + 1, last) if t % ldiv == 0] if rec is not None else [])
+        if rec is not None and t0 % ldiv == 0 and t0 < n_ticks:
+            self._io.read_extra(XE)
+            self._probe()
+            rec.add(t0, self._io.rows, X, XE, self._R, self._G, self._Xlog)
+        low = [i for i in active if X[i, sig.H] < NEAR_GROUND_M]
+        self._low, self._near = low, None
+        staged = {t: (X.copy(), XE.copy()) for t in logs}
+        hit = step_agent_major(active, self._io.steppers, self._io.contacts, self._one, t0, last,
+                               staged, low, self._Xpre, self._XEpre)
+        if not hit and not logs:
+            return n_ticks if end > n_ticks else -1
+        for t in range(t0, end):
+            if t in staged:  # a telemetry row between controller ticks
+                rows = np.asarray(active, dtype=np.intp)
+                Xs, XEs = staged[t]
+                X[rows], XE[rows] = Xs[rows], XEs[rows]
+                self._probe()
+                rec.add(t, rows, X, XE, self._R, self._G, self._Xlog)
+            if t == n_ticks:
+                return t
+            if t in hit:
+                if self._touched(t, sorted(hit[t]), low):
+                    return t
+        if hit:
+            self._io = BatchIO(self.fleet.agents, active)
+        return -1
 
     def _missed_approach(self, Xm: np.ndarray, tick: int) -> bool:
         """End the active agents the reference layer's ``missed_approach`` flags; True when

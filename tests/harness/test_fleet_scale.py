@@ -1,0 +1,120 @@
+"""Large fleets: the agent-major tick loop (coland/harness/period.py) flies exactly what the
+tick-by-tick loop flies, and a 20-agent ring with a gain fitted to its graph lands together."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+from fleet_support import fleet_agents, fleet_scenario, positions
+
+from coland.api import simulate
+from coland.controllers.graph import adjacency, consensus_time_s, cut_off, fitted_gain
+from coland.harness.faults import FaultConfig
+from coland.harness.scenario import Scenario, load_scenario
+from coland.harness.sensors import SensorsConfig
+from coland.harness.simulator import Simulator
+
+# five agents a few metres up: they flare and touch down at different ticks (two of them from
+# the same height, on different lanes), with every tick near the ground kept
+LOW_M = (30.0, 18.0, 24.0, 18.0, 12.0)
+
+
+def low_fleet(duration_s: float, **changes: object) -> Scenario:
+    sc = fleet_scenario(5, "ring")
+    agents = tuple(dataclasses.replace(a, altitude_m=h)
+                   for a, h in zip(sc.agents, LOW_M, strict=True))
+    return sc.replace(agents=agents, duration_s=duration_s, **changes)
+
+
+def fly(sc: Scenario, tick_major: bool) -> tuple[pd.DataFrame, object, list, list]:
+    """Telemetry, outcome, the reference's agent_ended calls and the snapshot after every
+    controller period, flown through ``step()`` (agent-major) or tick by tick (``_advance``)."""
+    sim = Simulator(sc)
+    sim.reset()
+    calls: list[tuple[int, str]] = []
+    told = sim._ended
+    sim._ended = lambda i, reason: (calls.append((i, reason)), told and told(i, reason))
+    snaps = []
+    if tick_major:
+        tick, cdiv = 0, sc.controller.rate_divisor
+        while True:
+            stop = sim._advance(tick)
+            if stop or tick >= sc.n_ticks:
+                break
+            tick += 1
+            if tick % cdiv == 0:
+                snaps.append(sim.state.copy())
+        sim._tick = tick + 1
+        sim._close()
+    else:
+        while not sim.step().done:
+            snaps.append(sim.state.copy())
+    return sim.telemetry(), sim.outcome(), calls, snaps
+
+
+CASES = {
+    # every tick logged (rows between controller ticks), the time limit inside a period
+    "contacts, log every tick": lambda: low_fleet(24.0 + 1 / 120, log_divisor=1),
+    "all land": lambda: low_fleet(40.0, log_divisor=2),
+    "sensors": lambda: low_fleet(40.0, log_divisor=2, sensors=SensorsConfig()),
+    "turbulence and shear": lambda: low_fleet(
+        40.0, atmosphere=load_scenario("scenario1-turbulence").atmosphere),
+    # tick by tick while the fault waits and while it jams, agent by agent in between
+    "fault": lambda: low_fleet(40.0, log_divisor=1, faults=(FaultConfig(
+        agent="A3", actuator="elevator", kind="stuck", at_time_s=2.0, angle_deg=-2.0),)),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_agent_major_flies_exactly_as_tick_by_tick(case):
+    sc = CASES[case]()
+    t_a, out_a, calls_a, snaps_a = fly(sc, tick_major=False)
+    t_b, out_b, calls_b, snaps_b = fly(sc, tick_major=True)
+    pd.testing.assert_frame_equal(t_a, t_b, check_exact=True)
+    assert out_a == out_b
+    assert calls_a == calls_b and len(calls_a) == 5
+    assert len(snaps_a) == len(snaps_b)
+    for a, b in zip(snaps_a, snaps_b, strict=True):
+        np.testing.assert_array_equal(a, b)
+    if case != "contacts, log every tick":
+        # every agent ends on a contact (the fault makes one a nose strike)
+        assert "landed" in out_a.termination and "time_limit" not in out_a.termination
+    else:
+        assert {"landed", "time_limit"} <= set(out_a.termination)
+        assert sc.n_ticks % sc.controller.rate_divisor != 0
+
+
+def test_fleet_layout():
+    agents = fleet_agents(20)
+    lanes = [a.lane_offset_m for a in agents]
+    assert np.allclose(np.diff(lanes), 60.0) and lanes[0] == -lanes[-1]
+    assert {a.altitude_m for a in agents} == {460.0, 510.0, 560.0}
+    sc = load_scenario("scenario1")
+    assert [(a.altitude_m, a.lane_offset_m) for a in fleet_agents(3)] == [
+        (a.altitude_m, a.lane_offset_m) for a in sc.agents], "N = 3 is scenario 1's fleet"
+    # a geometric fleet's graph reaches the leader at its radius, not at a shorter range
+    A = adjacency("geometric", 20, 0, positions=positions(agents), radius_m=130.0)
+    assert cut_off(A, 0) == []
+    assert cut_off(adjacency("geometric", 20, 0, positions=positions(agents), radius_m=70.0),
+                   0) != []
+    c = fleet_scenario(20, "geometric").coordination
+    assert c.graph == "custom" and np.array_equal(np.array(c.adjacency), A)
+
+
+def test_twenty_agents_on_a_ring_land_together_with_the_fitted_gain():
+    """The issue's case: at k = 0.1/s a 20-agent ring lands ~6 s apart (its slowest consensus
+    mode takes 500 s); the gain fitted to a 10 s time constant lands it within 1 s."""
+    sc = fleet_scenario(20, "ring")
+    A = sc.coordination.adjacency_matrix(sc.agent_ids)
+    dt = sc.dt_s * sc.controller.rate_divisor
+    k = fitted_gain(A, 0, 10.0, dt, 10.0)
+    assert consensus_time_s(A, 0, k) <= 10.0 + 1e-9
+    f = simulate(fleet_scenario(20, "ring", k_consensus_ps=k))
+    fleet = f.metrics["fleet"]
+    assert fleet["landed_all"], {a: m["termination"] for a, m in f.metrics["agents"].items()}
+    assert fleet["touchdown_spread_s"] <= 1.0
+    assert fleet["separation_events"] == []
+    assert fleet["min_separation_m"] > sc.limits.separation_threshold_m
