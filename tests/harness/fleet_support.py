@@ -3,16 +3,15 @@ apart (the separation threshold is 20 m), all at the same along-track start, the
 cycling through scenario 1's 560 / 460 / 510 m (so N = 3 is scenario 1's fleet, and however
 large N is only three initial conditions are trimmed); the first agent leads.
 
-``graph = "geometric"`` is flown as the ``custom`` matrix that
-:func:`coland.controllers.graph.adjacency` builds from the agents' initial positions, so it
-needs no scenario field of its own.
+``graph = "geometric"`` flies with ``radius_m`` = :data:`GEOMETRIC_RADIUS_M` unless given;
+``consensus_time_s`` fits the consensus gain to the graph
+(:func:`coland.controllers.graph.fitted_gain`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from coland.controllers.graph import adjacency
 from coland.harness.scenario import AgentIC, Scenario, load_scenario
 
 LANE_SPACING_M = 60.0
@@ -36,18 +35,13 @@ def positions(agents: tuple[AgentIC, ...]) -> list[tuple[float, float, float]]:
 
 
 def fleet_scenario(n: int, graph: str = "ring", *, duration_s: float | None = None,
-                   k_consensus_ps: float | None = None,
+                   consensus_time_s: float = 0.0, k_consensus_ps: float | None = None,
                    radius_m: float = GEOMETRIC_RADIUS_M, base: str = "scenario1") -> Scenario:
     """``base`` (scenario 1: consensus, no obstacle) with n fleet agents over ``graph``."""
     sc = load_scenario(base)
     agents = fleet_agents(n)
-    c = sc.coordination
-    if graph == "geometric":
-        A = adjacency("geometric", n, 0, positions=positions(agents), radius_m=radius_m)
-        c = dataclasses.replace(c, graph="custom",
-                                adjacency=tuple(tuple(float(v) for v in row) for row in A))
-    else:
-        c = dataclasses.replace(c, graph=graph)
+    c = dataclasses.replace(sc.coordination, graph=graph, consensus_time_s=consensus_time_s,
+                            radius_m=radius_m if graph == "geometric" else 0.0)
     if k_consensus_ps is not None:
         c = dataclasses.replace(c, k_consensus_ps=k_consensus_ps)
     sc = sc.replace(name=f"fleet{n}-{graph}", agents=agents, coordination=c)

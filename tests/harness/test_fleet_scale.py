@@ -13,7 +13,7 @@ from fleet_support import fleet_agents, fleet_scenario, positions
 from coland.api import simulate
 from coland.controllers.graph import adjacency, consensus_time_s, cut_off, fitted_gain
 from coland.harness.faults import FaultConfig
-from coland.harness.scenario import Scenario, load_scenario
+from coland.harness.scenario import Scenario, ScenarioError, load_scenario
 from coland.harness.sensors import SensorsConfig
 from coland.harness.simulator import Simulator
 
@@ -100,19 +100,36 @@ def test_fleet_layout():
     assert cut_off(A, 0) == []
     assert cut_off(adjacency("geometric", 20, 0, positions=positions(agents), radius_m=70.0),
                    0) != []
-    c = fleet_scenario(20, "geometric").coordination
-    assert c.graph == "custom" and np.array_equal(np.array(c.adjacency), A)
+    sc = fleet_scenario(20, "geometric")
+    assert np.array_equal(sc.coordination.adjacency_matrix(sc.agent_ids, positions(agents)), A)
+
+
+def test_a_follower_out_of_radio_range_is_a_scenario_error():
+    sc = fleet_scenario(5, "geometric")
+    far = dataclasses.replace(sc.agents[4], lane_offset_m=400.0)  # 340 m across, 100 m lower
+    with pytest.raises(ScenarioError, match=r"coordination\.radius_m: A5 is out of range of "
+                       r"every agent \(nearest A4 at 354\.4 m > radius_m 130 m\)$"):
+        sc.replace(agents=(*sc.agents[:4], far))
+    # in range of somebody, but the cluster cannot reach the leader: the graph's message
+    cut = tuple(dataclasses.replace(a, lane_offset_m=a.lane_offset_m + 1000.0 * (i >= 3))
+                for i, a in enumerate(sc.agents))
+    with pytest.raises(ScenarioError, match="coordination.graph: not connected: A4, A5 cannot "
+                       "hear the leader A1"):
+        sc.replace(agents=cut)
 
 
 def test_twenty_agents_on_a_ring_land_together_with_the_fitted_gain():
     """The issue's case: at k = 0.1/s a 20-agent ring lands ~6 s apart (its slowest consensus
     mode takes 500 s); the gain fitted to a 10 s time constant lands it within 1 s."""
-    sc = fleet_scenario(20, "ring")
+    sc = fleet_scenario(20, "ring", consensus_time_s=10.0)
     A = sc.coordination.adjacency_matrix(sc.agent_ids)
     dt = sc.dt_s * sc.controller.rate_divisor
     k = fitted_gain(A, 0, 10.0, dt, 10.0)
     assert consensus_time_s(A, 0, k) <= 10.0 + 1e-9
-    f = simulate(fleet_scenario(20, "ring", k_consensus_ps=k))
+    sim = Simulator(sc, record=False)
+    sim.reset()
+    assert sim.stack.reference.k_consensus_ps == k == pytest.approx(5.0)
+    f = simulate(sc)
     fleet = f.metrics["fleet"]
     assert fleet["landed_all"], {a: m["termination"] for a, m in f.metrics["agents"].items()}
     assert fleet["touchdown_spread_s"] <= 1.0
