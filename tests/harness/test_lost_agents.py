@@ -1,0 +1,197 @@
+"""Lost agents in measured feedback (issue 12 §4; semantics: coland/controllers/measured.py).
+
+Every case is scenario 1 in still air with measured feedback over ideal links (40 Hz, no delay,
+no loss, so times are exact to a controller tick) plus ``[[coordination.links.edge]]`` entries
+with ``down_at_s``, or an agent that ends. What the laws used comes from the Coordinator at
+every controller tick (:mod:`measured_support`): ``leader`` (leader_of), ``heard`` (n_used).
+
+Timing. A link killed at ``down_at_s`` = D carries no message sent at or after D: the last is
+sent one controller tick (1/40 s) before D, and its age exceeds ``timeout_s`` = T at the first
+tick after D − 1/40 + T, i.e. at D + T exactly (D and T whole numbers of ticks). So a neighbour
+is dropped, and an agent becomes lost, at D + T; the tests allow one controller tick.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from measured_support import Trace, edge, fly, measured_scenario
+
+from coland.harness.faults import FaultConfig
+
+TICK_S = 1.0 / 40.0
+"""One controller tick of scenario 1 (120 Hz FDM / rate_divisor 3)."""
+TIMEOUT_S = 2.0
+"""``coordination.timeout_s``'s default."""
+A1, A2, A3 = 0, 1, 2
+SPREAD_S = 1.0
+"""Landing together: issue 12's touchdown-spread goal for the fleet."""
+GLIDE_TAN = math.tan(math.radians(3.0))
+
+
+def first(tr: Trace, mask: np.ndarray) -> float:
+    """The time of the first row where ``mask`` holds (inf: never)."""
+    k = np.flatnonzero(mask)
+    return float(tr.t_s[k[0]]) if len(k) else math.inf
+
+
+def landed_together(tr: Trace, agents: tuple[int, ...] = (A1, A2, A3)) -> None:
+    for i in agents:
+        assert tr.outcome.termination[i] == "landed", tr.outcome.termination
+    t = [tr.touchdown_s()[i] for i in agents]
+    assert max(t) - min(t) < SPREAD_S, t
+
+
+def agree(tr: Trace, t0: float, agents: tuple[int, ...], tol_m: float) -> None:
+    """The agents' true altitudes agree within ``tol_m`` from ``t0`` until the first of them is
+    below the flare height (25 m)."""
+    h = tr.h_m[:, list(agents)]
+    end = np.flatnonzero(h.min(axis=1) < 25.0)[0]
+    assert np.ptp(h[tr.at(t0):end], axis=1).max() < tol_m
+
+
+def test_dead_link_is_bridged_by_relayed_heartbeats():
+    """a. A1 → A3 dies at 50 s on a complete graph: A3 stops using A1's messages after the
+    timeout but still hears A2, who hears A1 — A2's heartbeats carry fresh news of A1, so A1
+    is not lost to A3: no handover, and the fleet lands together."""
+    tr = fly(measured_scenario(edges=[edge("A1", "A3", 50.0)]))
+    assert np.all(tr.leader == A1), "nobody hands over"
+    # A3 used both neighbours, then only A2 from 50 s + timeout
+    drop = first(tr, tr.heard[:, A3] < 2)
+    assert drop == pytest.approx(50.0 + TIMEOUT_S, abs=TICK_S)
+    assert np.all(tr.heard[tr.at(drop):, A3][tr.flying(A3)[tr.at(drop):]] == 1)
+    assert np.all(tr.heard[tr.at(1.0):, A2][tr.flying(A2)[tr.at(1.0):]] == 2)
+    # A3 keeps consensus through A2 (1 m: the bound of the intact fleet after its join)
+    agree(tr, 40.0, (A1, A2, A3), 1.0)
+    landed_together(tr)
+
+
+def test_a_followers_radio_dies():
+    """b. A2 sends nothing from 60 s: its neighbours drop it at 60 s + timeout and still land
+    together; A2, which still hears them, keeps flying its law with them."""
+    tr = fly(measured_scenario(edges=[edge("A2", "*", 60.0)]))
+    drop = first(tr, tr.heard[:, A3] < 2)
+    assert drop == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
+    flying = tr.flying(A3)
+    assert np.all(tr.heard[tr.at(drop):][flying[tr.at(drop):], A3] == 1)
+    # A2 still hears A1 and A3, to the end of its flight
+    heard2 = tr.heard[tr.at(1.0):][tr.flying(A2)[tr.at(1.0):], A2]
+    assert np.all(heard2 == 2)
+    assert np.all(tr.leader == A1), "A2 is no leader: nobody's leader changes"
+    agree(tr, 40.0, (A1, A2, A3), 1.0)  # A2 still agrees: it hears the others
+    landed_together(tr)
+
+
+def test_a_follower_cut_off_holds_its_own_glide():
+    """c. Nobody reaches A3 from 60 s: at 60 s + timeout it has no news of A1 (nor of anyone):
+    it becomes its own leader and holds a 3° glide from where it is (sink V sin 3° = 2.41 m/s)
+    to the runway."""
+    tr = fly(measured_scenario(edges=[edge("*", "A3", 60.0)]))
+    own = first(tr, tr.leader[:, A3] == A3)
+    assert own == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
+    k = tr.at(own)
+    assert np.all(tr.leader[k:, A3] == A3), "and stays so (nobody is heard again)"
+    assert np.all(tr.leader[:k, A3] == A1)
+    assert np.all(tr.leader[:, [A1, A2]] == A1), "A1 and A2 still hear each other"
+    assert np.all(tr.heard[k:, A3][tr.flying(A3)[k:]] == 0)
+    # the glide: from the altitude and position at the handover, 3° down; 1 m: the
+    # aircraft's tracking of a constant-slope reference in still air (measured on the intact
+    # fleet's glide: agreement within 0.2 m after 60 s)
+    glide = np.arange(tr.at(own + 5.0), tr.at(own + 150.0))
+    line = tr.h_m[k, A3] - GLIDE_TAN * (tr.x_m[glide, A3] - tr.x_m[k, A3])
+    assert np.abs(tr.h_m[glide, A3] - line).max() < 1.0
+    sink = -np.diff(tr.h_m[glide, A3]) / TICK_S
+    assert sink.mean() == pytest.approx(46.0 * math.sin(math.radians(3.0)), abs=0.05)
+    landed_together(tr)  # it had joined before the cut, and every glide is the same 3°
+
+
+@pytest.mark.parametrize("mode", ["consensus", "leader_follower"])
+def test_a_lost_leader_hands_over_to_the_next(mode):
+    """d. A1 sends nothing from 60 s: at 60 s + timeout A2 (next in the succession: the
+    scenario's leader, then scenario order) leads A2 and A3; they land together, A1 on its own
+    glide with them."""
+    tr = fly(measured_scenario(edges=[edge("A1", "*", 60.0)], mode=mode))
+    hand = first(tr, tr.leader[:, A3] != A1)
+    assert hand == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
+    k = tr.at(hand)
+    assert np.all(tr.leader[k:, A2] == A2) and np.all(tr.leader[k:, A3] == A2)
+    assert np.all(tr.leader[:, A1] == A1)
+    # A3 now uses A2 alone (consensus: A1 is out; leader-follower: A2 is its leader)
+    assert np.all(tr.heard[k:, A3][tr.flying(A3)[k:]] == 1)
+    assert np.all(tr.heard[k:, A2][tr.flying(A2)[k:]] == 0), "the new leader flies its glide"
+    agree(tr, hand + 5.0, (A2, A3), 1.0)
+    landed_together(tr, (A2, A3))
+    landed_together(tr)  # all three: every glide is 3° from where the fleet agreed
+
+
+def test_a_crashed_agent_falls_silent():
+    """e. A2's flight ends at 60 s (the simulator's ``agent_ended`` hook, reason
+    crash_sink_rate): its radio goes silent, the last message was sent before, and A3 drops it
+    at 60 s + timeout, not before."""
+    def crash(sim):
+        sim.stack.reference.agent_ended(A2, "crash_sink_rate")
+
+    tr = fly(measured_scenario(), {60.0: crash})
+    drop = first(tr, tr.heard[:, A3] < 2)
+    assert drop == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
+    assert np.all(tr.leader == A1)
+    landed_together(tr, (A1, A3))
+
+
+def test_a_landed_agent_is_left_out_at_once():
+    """e. A landed agent's message says so: its neighbours leave it out at the next message
+    (ideal links: the next controller tick), without waiting for the timeout."""
+    def land(sim):
+        sim.stack.reference.agent_ended(A2, "landed")
+
+    tr = fly(measured_scenario(), {60.0: land})
+    drop = first(tr, tr.heard[:, A3] < 2)
+    assert drop == pytest.approx(60.0, abs=TICK_S)
+    assert np.all(tr.heard[tr.at(drop):, A3] == 1)
+
+
+def test_an_agent_that_crashes_for_real_is_dropped():
+    """e. A real end through the simulator: A2's elevator runs hard over at 60 s, A2 leaves
+    the envelope (diverged) within a second, and A3 drops it a timeout after its end; A1 and
+    A3 land together."""
+    fault = FaultConfig(agent="A2", actuator="elevator", kind="hardover", direction="positive",
+                        at_time_s=60.0)
+    tr = fly(measured_scenario().replace(faults=(fault,)))
+    end = tr.touchdown_s()[A2]
+    assert tr.outcome.termination[A2] != "landed"
+    assert 60.0 < end < 62.0
+    drop = first(tr, tr.heard[:, A3] < 2)
+    # the last message was sent at the last controller tick before the end
+    assert end + TIMEOUT_S - TICK_S <= drop <= end + TIMEOUT_S + 2 * TICK_S
+    # the crashed agent's frozen state is no target: A1 and A3 still agree within the intact
+    # fleet's 1 m
+    agree(tr, 40.0, (A1, A3), 1.0)
+    landed_together(tr, (A1, A3))
+
+
+def test_the_timeout_is_configurable():
+    """f. The same dead radio as (b): timeout 0.5 s vs 5 s moves the drop by 4.5 s."""
+    drops = {}
+    for timeout in (0.5, 5.0):
+        tr = fly(measured_scenario(edges=[edge("A2", "*", 60.0)], timeout_s=timeout,
+                                   duration_s=80.0))
+        drops[timeout] = first(tr, tr.heard[:, A3] < 2)
+        assert drops[timeout] == pytest.approx(60.0 + timeout, abs=TICK_S)
+    assert drops[5.0] - drops[0.5] == pytest.approx(4.5, abs=TICK_S)
+
+
+def test_a_group_cut_off_follows_the_first_of_them():
+    """Connectivity is rechecked online, along the graph: on a chain A1 → A2 → A3 (A3 hears
+    only A2) the link A1 → A2 dies at 60 s. A3 still hears A2, but its news of A1 came only
+    through A2 and stops: at 60 s + timeout both lose A1, and A3 follows A2."""
+    tr = fly(measured_scenario(graph="chain", edges=[edge("A1", "A2", 60.0)]))
+    hand = first(tr, tr.leader[:, A3] != A1)
+    assert hand == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
+    assert first(tr, tr.leader[:, A2] != A1) == hand
+    k = tr.at(hand)
+    assert np.all(tr.leader[k:, A2] == A2) and np.all(tr.leader[k:, A3] == A2)
+    agree(tr, hand + 5.0, (A2, A3), 1.0)
+    landed_together(tr, (A2, A3))
+
