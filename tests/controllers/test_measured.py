@@ -225,3 +225,50 @@ def test_age_used_is_latency_plus_broadcast_period():
     a = T[(T.agent != "A1") & (T.time_s >= 1.0)].link_age_max_s
     assert a.min() == pytest.approx(0.3, abs=1e-9)
     assert a.max() == pytest.approx(0.375, abs=1e-9)
+
+
+def test_dead_reckoning_carries_the_leader_over_the_latency():
+    """With 0.3 s latency the leader's altitude reaches a follower 0.3-0.375 s old, 0.72-0.9 m
+    high at the glide's 2.41 m/s sink; extrapolated with the reference vertical speed it
+    carried (ĥ = h + v·age), the follower's target is the leader's altitude *now* within the
+    change of the leader's vertical speed over the age (≈ 0 on a glide): measured 0.027 m.
+    0.1 m is well above that and well below the 0.72 m an undead-reckoned target would be off."""
+    tr = fly(measured_scenario(rate_hz=10.0, latency_s=0.3))
+    T = tr.telemetry
+    h = T.pivot(index="tick", columns="agent", values="h_m")
+    cons = T.pivot(index="tick", columns="agent", values="h_cons_m")
+    for f in ("A2", "A3"):
+        gap = (cons[f] - h["A1"])[h.index >= 120].dropna()  # from 1 s: the first message
+        assert len(gap) > 4000
+        assert gap.abs().max() < 0.1
+    assert tr.metrics["fleet"]["touchdown_spread_s"] < 1.0
+
+
+def test_leader_follower_keeps_its_along_track_slots():
+    """Leader-follower along track: x_i → x_L − along_slot_i. From 0 / −300 / +300 m with
+    slots 0 / 150 / −150 m (A2 150 m behind the leader, A3 150 m ahead) the 150 m gaps close
+    to a few metres before the flare (k_x = 0.03 /s, τ ≈ 33 s: 150 m decays to 1 m in ~5 τ;
+    measured 0.4 / 0.7 m at 200 s)."""
+    sc = measured_scenario(mode="leader_follower", x_m=ALONG_STARTS_M)
+    agents = [dataclasses.replace(a, along_slot_m=s)
+              for a, s in zip(sc.agents, (0.0, 150.0, -150.0), strict=True)]
+    tr = fly(sc.replace(agents=tuple(agents)))
+    k = glide_rows(tr, 0.0)[-1]
+    rel = tr.x_m[k] - tr.x_m[k, 0]
+    assert rel[1] == pytest.approx(-150.0, abs=5.0)
+    assert rel[2] == pytest.approx(150.0, abs=5.0)
+    assert tr.outcome.termination == ["landed"] * 3
+    assert tr.metrics["fleet"]["touchdown_spread_s"] < 1.0
+
+
+def test_lossy_links_fly_the_same_bytes_twice():
+    """Same scenario, same seed ⇒ same telemetry, with every link's loss and jitter drawn:
+    20 % bursty loss, 0.3 s + 0.1 s jitter (the shipped scenario1-links' links). A different
+    seed draws other losses, and the flight differs."""
+    links = dataclasses.replace(load_scenario("scenario1-links").coordination.links)
+    sc = measured_scenario(duration_s=40.0)
+    sc = sc.replace(coordination=dataclasses.replace(sc.coordination, links=links))
+    a, b = simulate(sc).telemetry, simulate(sc).telemetry
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    c = simulate(sc.replace(seed=1)).telemetry
+    assert not a.h_m.equals(c.h_m)
