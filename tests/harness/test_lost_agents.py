@@ -195,3 +195,62 @@ def test_a_group_cut_off_follows_the_first_of_them():
     agree(tr, hand + 5.0, (A2, A3), 1.0)
     landed_together(tr, (A2, A3))
 
+
+
+def test_the_succession_is_the_leader_then_scenario_order():
+    """The scenario's leader is A2: when its radio dies (60 s) the next is A1, the first agent
+    in scenario order, not A3; A1 leads A3 from where it is and they land together (A2, which
+    lost its followers before the 460 m / 510 m / 560 m fleet had joined — descending, the
+    gap closes at 3 − 2.41 = 0.6 m/s — lands alone on its own glide)."""
+    tr = fly(measured_scenario(leader="A2", edges=[edge("A2", "*", 60.0)]))
+    hand = first(tr, tr.leader[:, A3] != A2)
+    assert hand == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
+    k = tr.at(hand)
+    assert np.all(tr.leader[:k] == A2)
+    assert np.all(tr.leader[k:, A1] == A1) and np.all(tr.leader[k:, A3] == A1)
+    assert np.all(tr.leader[:, A2] == A2)
+    landed_together(tr, (A1, A3))
+    assert tr.outcome.termination[A2] == "landed"
+
+
+def test_successive_losses_hand_over_down_the_order():
+    """A1's radio dies at 60 s, A2's at 100 s: A2 leads A3 from 62 s, and from 102 s A3,
+    the last, is its own leader; all three still land together (each re-anchored glide
+    starts where the fleet agreed)."""
+    tr = fly(measured_scenario(edges=[edge("A1", "*", 60.0), edge("A2", "*", 100.0)]))
+    assert first(tr, tr.leader[:, A3] == A2) == pytest.approx(62.0, abs=TICK_S)
+    assert first(tr, tr.leader[:, A3] == A3) == pytest.approx(102.0, abs=TICK_S)
+    assert np.all(tr.leader[tr.at(102.0):] == [A1, A2, A3])
+    landed_together(tr)
+
+
+# -- leader-follower over links that do not reach the leader directly ------------------------
+# (lost-to-lead BUG 1: such a follower flies the 3° line from its own initial condition)
+
+
+BUG_1 = pytest.mark.xfail(strict=True, reason=(
+    "leader-follower: a follower that hears the leader only through others flies the 3-degree "
+    "line from its own initial condition (notes: lost-to-lead BUG 1); remove when fixed"))
+
+
+@BUG_1
+def test_leader_follower_dead_link_keeps_the_fleet():
+    """a, leader-follower: A1 → A3 dies at 50 s; A1 is still alive to A3 through A2's
+    heartbeats, so no handover — and A3 must stay with the fleet (following what it hears, or
+    at the least holding a glide from where it is: it was 0.9 m below A1 at 52 s), not dive to
+    the glide from its own start 50 m below. 3 m: the 0.9 m at the hold, plus the join's 1.1 m
+    tail (test_measured: leader-follower), with margin."""
+    tr = fly(measured_scenario(mode="leader_follower", edges=[edge("A1", "A3", 50.0)]))
+    assert np.all(tr.leader == A1)
+    agree(tr, 40.0, (A1, A3), 3.0)
+    landed_together(tr)
+
+
+@BUG_1
+def test_leader_follower_over_a_chain():
+    """Leader-follower on a chain A1 → A2 → A3: A3 never hears A1, only A2, who follows A1.
+    A3 must follow the fleet (A2's state is A1's plus A2's offset, relayed one hop), like
+    consensus on the same chain does (spread 0.008 s), not its own initial glide."""
+    tr = fly(measured_scenario(mode="leader_follower", graph="chain"))
+    agree(tr, 40.0, (A1, A2, A3), 3.0)
+    landed_together(tr)
