@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "harness"))
-from measured_support import Trace, fly, measured_scenario  # noqa: E402
+from measured_support import Trace, edge, fly, measured_scenario  # noqa: E402
 
 from coland.api import simulate  # noqa: E402
 from coland.harness.scenario import load_scenario  # noqa: E402
@@ -272,3 +272,27 @@ def test_lossy_links_fly_the_same_bytes_twice():
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     c = simulate(sc.replace(seed=1)).telemetry
     assert not a.h_m.equals(c.h_m)
+
+
+def test_link_metrics_of_a_flight():
+    """metrics["links"] per link ("sender->receiver"; the consensus leader hears nobody) on
+    clean 10 Hz links at 0.3 s latency for 100 s, with A1 → A3 dead from 50 s:
+    * sent: a message every 4 controller ticks from tick 0 to 4000: 1001 (500 before 50 s);
+    * delivered: all but the ≤ 3 still in the air at the end (0.3 s at 10 Hz);
+    * mean latency: 12 ticks = 0.3 s exactly (no jitter);
+    * mean age of the held message: it cycles 12, 13, 14, 15 ticks: 13.5/40 = 0.3375 s; on
+      the dead link it grows from 50.3 s to ~50 s at the end: mean ≈ (50 · 0.3375 + 50 · 25)
+      / 100 ≈ 12.7 s."""
+    f = simulate(measured_scenario(duration_s=100.0, rate_hz=10.0, latency_s=0.3,
+                                   edges=[edge("A1", "A3", 50.0)]))
+    links = f.metrics["links"]
+    assert set(links) == {"A1->A2", "A3->A2", "A1->A3", "A2->A3"}
+    for name, m in links.items():
+        dead = name == "A1->A3"
+        assert m["sent"] == (500 if dead else 1001)
+        assert m["sent"] - 3 <= m["delivered"] <= m["sent"]
+        assert m["mean_latency_s"] == pytest.approx(0.3, abs=1e-9)
+        if dead:
+            assert m["mean_age_s"] == pytest.approx(12.7, abs=0.3)
+        else:
+            assert m["mean_age_s"] == pytest.approx(0.3375, abs=1e-3)
