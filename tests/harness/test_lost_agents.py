@@ -2,7 +2,9 @@
 
 Every case is scenario 1 in still air with measured feedback over ideal links (40 Hz, no delay,
 no loss, so times are exact to a controller tick) plus ``[[coordination.links.edge]]`` entries
-with ``down_at_s``, or an agent that ends. What the laws used comes from the Coordinator at
+with ``down_at_s``, or an agent that ends. The fleet starts 300 m lower than Table 4 (260 / 160 /
+210 m: the same spread, so the same 40 s join, and a landing at ~121 s instead of ~245 s: about
+1 s of computing per flight). What the laws used comes from the Coordinator at
 every controller tick (:mod:`measured_support`): ``leader`` (leader_of), ``heard`` (n_used).
 
 Timing. A link killed at ``down_at_s`` = D carries no message sent at or after D: the last is
@@ -17,7 +19,7 @@ import math
 
 import numpy as np
 import pytest
-from measured_support import Trace, edge, fly, measured_scenario
+from measured_support import LOW_START_M, Trace, edge, fly, measured_scenario
 
 from coland.harness.faults import FaultConfig
 
@@ -31,10 +33,23 @@ SPREAD_S = 1.0
 GLIDE_TAN = math.tan(math.radians(3.0))
 
 
+def lost(**kw: object):
+    """Scenario 1 from :data:`LOW_START_M`, measured feedback; ``kw`` as
+    :func:`measured_scenario`'s."""
+    return measured_scenario(altitudes_m=LOW_START_M, **kw)
+
+
 def first(tr: Trace, mask: np.ndarray) -> float:
     """The time of the first row where ``mask`` holds (inf: never)."""
     k = np.flatnonzero(mask)
     return float(tr.t_s[k[0]]) if len(k) else math.inf
+
+
+def airborne(tr: Trace, t0: float) -> slice:
+    """The rows from ``t0`` until the first agent's flight ends (a landed neighbour is left
+    out of the laws, so counts of neighbours heard change then)."""
+    end = min(np.flatnonzero(~tr.flying(i))[0] for i in (A1, A2, A3))
+    return slice(tr.at(t0), int(end))
 
 
 def landed_together(tr: Trace, agents: tuple[int, ...] = (A1, A2, A3)) -> None:
@@ -56,13 +71,13 @@ def test_dead_link_is_bridged_by_relayed_heartbeats():
     """a. A1 → A3 dies at 50 s on a complete graph: A3 stops using A1's messages after the
     timeout but still hears A2, who hears A1 — A2's heartbeats carry fresh news of A1, so A1
     is not lost to A3: no handover, and the fleet lands together."""
-    tr = fly(measured_scenario(edges=[edge("A1", "A3", 50.0)]))
+    tr = fly(lost(edges=[edge("A1", "A3", 50.0)]))
     assert np.all(tr.leader == A1), "nobody hands over"
     # A3 used both neighbours, then only A2 from 50 s + timeout
     drop = first(tr, tr.heard[:, A3] < 2)
     assert drop == pytest.approx(50.0 + TIMEOUT_S, abs=TICK_S)
-    assert np.all(tr.heard[tr.at(drop):, A3][tr.flying(A3)[tr.at(drop):]] == 1)
-    assert np.all(tr.heard[tr.at(1.0):, A2][tr.flying(A2)[tr.at(1.0):]] == 2)
+    assert np.all(tr.heard[airborne(tr, drop), A3] == 1)
+    assert np.all(tr.heard[airborne(tr, 1.0), A2] == 2)
     # A3 keeps consensus through A2 (1 m: the bound of the intact fleet after its join)
     agree(tr, 40.0, (A1, A2, A3), 1.0)
     landed_together(tr)
@@ -71,14 +86,12 @@ def test_dead_link_is_bridged_by_relayed_heartbeats():
 def test_a_followers_radio_dies():
     """b. A2 sends nothing from 60 s: its neighbours drop it at 60 s + timeout and still land
     together; A2, which still hears them, keeps flying its law with them."""
-    tr = fly(measured_scenario(edges=[edge("A2", "*", 60.0)]))
+    tr = fly(lost(edges=[edge("A2", "*", 60.0)]))
     drop = first(tr, tr.heard[:, A3] < 2)
     assert drop == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
-    flying = tr.flying(A3)
-    assert np.all(tr.heard[tr.at(drop):][flying[tr.at(drop):], A3] == 1)
-    # A2 still hears A1 and A3, to the end of its flight
-    heard2 = tr.heard[tr.at(1.0):][tr.flying(A2)[tr.at(1.0):], A2]
-    assert np.all(heard2 == 2)
+    assert np.all(tr.heard[airborne(tr, drop), A3] == 1)
+    # A2 still hears A1 and A3, to the end of the flight
+    assert np.all(tr.heard[airborne(tr, 1.0), A2] == 2)
     assert np.all(tr.leader == A1), "A2 is no leader: nobody's leader changes"
     agree(tr, 40.0, (A1, A2, A3), 1.0)  # A2 still agrees: it hears the others
     landed_together(tr)
@@ -88,18 +101,20 @@ def test_a_follower_cut_off_holds_its_own_glide():
     """c. Nobody reaches A3 from 60 s: at 60 s + timeout it has no news of A1 (nor of anyone):
     it becomes its own leader and holds a 3° glide from where it is (sink V sin 3° = 2.41 m/s)
     to the runway."""
-    tr = fly(measured_scenario(edges=[edge("*", "A3", 60.0)]))
+    tr = fly(lost(edges=[edge("*", "A3", 60.0)]))
     own = first(tr, tr.leader[:, A3] == A3)
     assert own == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
     k = tr.at(own)
     assert np.all(tr.leader[k:, A3] == A3), "and stays so (nobody is heard again)"
     assert np.all(tr.leader[:k, A3] == A1)
     assert np.all(tr.leader[:, [A1, A2]] == A1), "A1 and A2 still hear each other"
-    assert np.all(tr.heard[k:, A3][tr.flying(A3)[k:]] == 0)
+    assert np.all(tr.heard[airborne(tr, own), A3] == 0)
     # the glide: from the altitude and position at the handover, 3° down; 1 m: the
     # aircraft's tracking of a constant-slope reference in still air (measured on the intact
     # fleet's glide: agreement within 0.2 m after 60 s)
-    glide = np.arange(tr.at(own + 5.0), tr.at(own + 150.0))
+    low = np.flatnonzero(tr.h_m[:, A3] < 30.0)[0]  # to 5 m above the flare height
+    glide = np.arange(tr.at(own + 5.0), low)
+    assert len(glide) > 20 * 40
     line = tr.h_m[k, A3] - GLIDE_TAN * (tr.x_m[glide, A3] - tr.x_m[k, A3])
     assert np.abs(tr.h_m[glide, A3] - line).max() < 1.0
     sink = -np.diff(tr.h_m[glide, A3]) / TICK_S
@@ -112,15 +127,15 @@ def test_a_lost_leader_hands_over_to_the_next(mode):
     """d. A1 sends nothing from 60 s: at 60 s + timeout A2 (next in the succession: the
     scenario's leader, then scenario order) leads A2 and A3; they land together, A1 on its own
     glide with them."""
-    tr = fly(measured_scenario(edges=[edge("A1", "*", 60.0)], mode=mode))
+    tr = fly(lost(edges=[edge("A1", "*", 60.0)], mode=mode))
     hand = first(tr, tr.leader[:, A3] != A1)
     assert hand == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
     k = tr.at(hand)
     assert np.all(tr.leader[k:, A2] == A2) and np.all(tr.leader[k:, A3] == A2)
     assert np.all(tr.leader[:, A1] == A1)
     # A3 now uses A2 alone (consensus: A1 is out; leader-follower: A2 is its leader)
-    assert np.all(tr.heard[k:, A3][tr.flying(A3)[k:]] == 1)
-    assert np.all(tr.heard[k:, A2][tr.flying(A2)[k:]] == 0), "the new leader flies its glide"
+    assert np.all(tr.heard[airborne(tr, hand), A3] == 1)
+    assert np.all(tr.heard[airborne(tr, hand), A2] == 0), "the new leader flies its glide"
     agree(tr, hand + 5.0, (A2, A3), 1.0)
     landed_together(tr, (A2, A3))
     landed_together(tr)  # all three: every glide is 3° from where the fleet agreed
@@ -133,7 +148,7 @@ def test_a_crashed_agent_falls_silent():
     def crash(sim):
         sim.stack.reference.agent_ended(A2, "crash_sink_rate")
 
-    tr = fly(measured_scenario(), {60.0: crash})
+    tr = fly(lost(), {60.0: crash})
     drop = first(tr, tr.heard[:, A3] < 2)
     assert drop == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
     assert np.all(tr.leader == A1)
@@ -146,10 +161,10 @@ def test_a_landed_agent_is_left_out_at_once():
     def land(sim):
         sim.stack.reference.agent_ended(A2, "landed")
 
-    tr = fly(measured_scenario(), {60.0: land})
+    tr = fly(lost(), {60.0: land})
     drop = first(tr, tr.heard[:, A3] < 2)
     assert drop == pytest.approx(60.0, abs=TICK_S)
-    assert np.all(tr.heard[tr.at(drop):, A3] == 1)
+    assert np.all(tr.heard[airborne(tr, drop), A3] == 1)
 
 
 def test_an_agent_that_crashes_for_real_is_dropped():
@@ -158,7 +173,7 @@ def test_an_agent_that_crashes_for_real_is_dropped():
     A3 land together."""
     fault = FaultConfig(agent="A2", actuator="elevator", kind="hardover", direction="positive",
                         at_time_s=60.0)
-    tr = fly(measured_scenario().replace(faults=(fault,)))
+    tr = fly(lost().replace(faults=(fault,)))
     end = tr.touchdown_s()[A2]
     assert tr.outcome.termination[A2] != "landed"
     assert 60.0 < end < 62.0
@@ -175,7 +190,7 @@ def test_the_timeout_is_configurable():
     """f. The same dead radio as (b): timeout 0.5 s vs 5 s moves the drop by 4.5 s."""
     drops = {}
     for timeout in (0.5, 5.0):
-        tr = fly(measured_scenario(edges=[edge("A2", "*", 60.0)], timeout_s=timeout,
+        tr = fly(lost(edges=[edge("A2", "*", 60.0)], timeout_s=timeout,
                                    duration_s=80.0))
         drops[timeout] = first(tr, tr.heard[:, A3] < 2)
         assert drops[timeout] == pytest.approx(60.0 + timeout, abs=TICK_S)
@@ -186,7 +201,7 @@ def test_a_group_cut_off_follows_the_first_of_them():
     """Connectivity is rechecked online, along the graph: on a chain A1 → A2 → A3 (A3 hears
     only A2) the link A1 → A2 dies at 60 s. A3 still hears A2, but its news of A1 came only
     through A2 and stops: at 60 s + timeout both lose A1, and A3 follows A2."""
-    tr = fly(measured_scenario(graph="chain", edges=[edge("A1", "A2", 60.0)]))
+    tr = fly(lost(graph="chain", edges=[edge("A1", "A2", 60.0)]))
     hand = first(tr, tr.leader[:, A3] != A1)
     assert hand == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
     assert first(tr, tr.leader[:, A2] != A1) == hand
@@ -202,6 +217,7 @@ def test_the_succession_is_the_leader_then_scenario_order():
     in scenario order, not A3; A1 leads A3 from where it is and they land together (A2, which
     lost its followers before the 460 m / 510 m / 560 m fleet had joined — descending, the
     gap closes at 3 − 2.41 = 0.6 m/s — lands alone on its own glide)."""
+    # Table 4's altitudes: from the low starts A1 and A3 have too little time left to agree
     tr = fly(measured_scenario(leader="A2", edges=[edge("A2", "*", 60.0)]))
     hand = first(tr, tr.leader[:, A3] != A2)
     assert hand == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
@@ -214,13 +230,13 @@ def test_the_succession_is_the_leader_then_scenario_order():
 
 
 def test_successive_losses_hand_over_down_the_order():
-    """A1's radio dies at 60 s, A2's at 100 s: A2 leads A3 from 62 s, and from 102 s A3,
+    """A1's radio dies at 60 s, A2's at 80 s: A2 leads A3 from 62 s, and from 82 s A3,
     the last, is its own leader; all three still land together (each re-anchored glide
     starts where the fleet agreed)."""
-    tr = fly(measured_scenario(edges=[edge("A1", "*", 60.0), edge("A2", "*", 100.0)]))
+    tr = fly(lost(edges=[edge("A1", "*", 60.0), edge("A2", "*", 80.0)]))
     assert first(tr, tr.leader[:, A3] == A2) == pytest.approx(62.0, abs=TICK_S)
-    assert first(tr, tr.leader[:, A3] == A3) == pytest.approx(102.0, abs=TICK_S)
-    assert np.all(tr.leader[tr.at(102.0):] == [A1, A2, A3])
+    assert first(tr, tr.leader[:, A3] == A3) == pytest.approx(82.0, abs=TICK_S)
+    assert np.all(tr.leader[tr.at(82.0):] == [A1, A2, A3])
     landed_together(tr)
 
 
@@ -240,7 +256,7 @@ def test_leader_follower_dead_link_keeps_the_fleet():
     at the least holding a glide from where it is: it was 0.9 m below A1 at 52 s), not dive to
     the glide from its own start 50 m below. 3 m: the 0.9 m at the hold, plus the join's 1.1 m
     tail (test_measured: leader-follower), with margin."""
-    tr = fly(measured_scenario(mode="leader_follower", edges=[edge("A1", "A3", 50.0)]))
+    tr = fly(lost(mode="leader_follower", edges=[edge("A1", "A3", 50.0)]))
     assert np.all(tr.leader == A1)
     agree(tr, 40.0, (A1, A3), 3.0)
     landed_together(tr)
@@ -251,6 +267,6 @@ def test_leader_follower_over_a_chain():
     """Leader-follower on a chain A1 → A2 → A3: A3 never hears A1, only A2, who follows A1.
     A3 must follow the fleet (A2's state is A1's plus A2's offset, relayed one hop), like
     consensus on the same chain does (spread 0.008 s), not its own initial glide."""
-    tr = fly(measured_scenario(mode="leader_follower", graph="chain"))
+    tr = fly(lost(mode="leader_follower", graph="chain"))
     agree(tr, 40.0, (A1, A2, A3), 3.0)
     landed_together(tr)
