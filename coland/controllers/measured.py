@@ -25,7 +25,10 @@ them. Every reading where the paper is silent:
   (k · Δh = 0.26 m/s, Δh ≈ 2.6 m) to follow it; measured on the nominal sample of
   ``scenario1-measured``: consensus error RMS 5.08 m with the nominal term, 1.57 m with v̄.
   Dead reckoning uses the same broadcast reference vertical speed (smooth; the measured ḣ
-  carries the turbulence).
+  carries the turbulence). A neighbour that flares counts in v̄ with the glide's sink: its
+  flare is slowing *its* descent, and followers that slowed with it floated into their own
+  flare late (30 paired runs of ``scenario1-measured``: followers touched down 2.3–2.9 s after
+  the leader on average).
 * **Leader–follower (eq. 12).** r̈_i = λ2 (v_L + Δv − v_i), Δv = (λ1/λ2) e within braking
   reach, e = ĥ_L + d_i − d_L − r_i: the follower's reference is pulled onto the leader's
   measured (broadcast, dead-reckoned) altitude; v_L is the leader's broadcast reference vertical
@@ -46,6 +49,16 @@ them. Every reading where the paper is silent:
   m/s: 46 ± 4; at 42 m/s the aircraft needs CL × 1.20 of the 46 m/s glide, α ≈ 10.4° against
   the 20° divergence limit and the aerodynamic stall near 15–16°: README, aircraft notes). In
   the flare the command returns to V_glide (a speed change there moves the touchdown itself).
+  Energy first: the speed change fades out (from 2 m to 10 m of height error) while the agent
+  is above its reference and would speed up, or below it and would slow down: a faster
+  aircraft cannot also sink at 3 m/s near the idle glide (−3.9°, issue 13's measurements). In
+  the first 30-run campaign of ``scenario1-measured`` without it, a follower that fell 180 m
+  behind while climbing to the fleet was commanded 50 m/s and never descended (sample 20: two
+  agents at the time limit, 200 m up, pulling the consensus with them).
+* **Whom a follower follows (leader–follower).** The leader when it hears it in time; else
+  the neighbour it hears in time that comes first in the succession order (the leader's state
+  relayed one hop per agent, with the slot difference d_i − d_j: a platoon along a chain, a
+  ring or a geometric graph); else (nobody heard) its own glide.
 * **Lost agents.** A neighbour whose last message is older than ``timeout_s`` (a dead link, a
   crash, a radio fault, a run of lost messages) is left out of i's law until it is heard
   again. An agent k is *lost* to i when i's freshest news of it, relayed or not, is older than
@@ -53,8 +66,8 @@ them. Every reading where the paper is silent:
   leader, then the agents in scenario order — that is not lost to it (itself never is). A
   lost leader therefore hands over to the next agent; a follower cut off from the leader
   (every path broken) is its own leader and holds its own glide; a group cut off together
-  follows the first of them. An agent that becomes its own leader anchors its 3° glide profile
-  at its reference and position at that tick (the paper's profile starts at the leader's
+  follows the first of them. An agent that begins to fly its own glide anchors its 3° glide
+  profile at its reference and position at that tick (the paper's profile starts at the leader's
   initial condition; a follower that took over at 200 m would otherwise dive to its own).
 * **Ended agents.** A crashed agent's radio goes silent; a landed agent says so and is left
   out of its neighbours' laws (its altitude, zero, is no longer a target).
@@ -78,6 +91,11 @@ M_X, M_H, M_HDOT, M_GS, M_STATUS, M_VREF = range(len(MSG))
 N_MSG = len(MSG)
 #: ``status`` values
 ST_FLYING, ST_FLARING, ST_LANDED = 0.0, 1.0, 2.0
+
+ENERGY_DEADBAND_M = 2.0
+"""Along-track timing yields to the vertical (module note): beyond this height error [m] in
+the direction the speed change would worsen, the change fades out over :data:`ENERGY_FADE_M`."""
+ENERGY_FADE_M = 8.0
 
 #: the telemetry columns of measured feedback, per agent
 TELEMETRY = ("link_age_max_s", "neighbours_heard", "leader_index")
@@ -140,12 +158,15 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
                  mode: int, d: np.ndarray, s_along: np.ndarray, r: np.ndarray, v: np.ndarray,
                  h0: np.ndarray, x0: np.ndarray, p: np.ndarray, ob: np.ndarray, dt: float,
                  along: np.ndarray, vlaw: np.ndarray, speed: np.ndarray, hcons: np.ndarray,
-                 age_used: np.ndarray, n_used: np.ndarray, fl: np.ndarray) -> None:
+                 age_used: np.ndarray, n_used: np.ndarray, fl: np.ndarray, order: np.ndarray,
+                 holding: np.ndarray) -> None:
     """Every agent's law on what it hears: the new vertical speed of its reference before the
     bounds (``vlaw``), its airspeed command (``speed``), its consensus target (``hcons``), and
     for the telemetry the age of the oldest message it used and how many it used.
     ``p``: :class:`Coordinator`'s parameter vector; ``along`` = [k_x, v_min, v_max]; mode 0
-    consensus, 1 leader–follower; ``fl``: the flare states (no along-track term in the flare)."""
+    consensus, 1 leader–follower; ``fl``: the flare states (no along-track term in the flare);
+    ``order``: the succession; ``holding``: per agent, whether it flies its own glide (updated;
+    an agent that starts to anchors its glide profile at its reference and position)."""
     n = X.shape[0]
     k_c, lam1, lam2, k_o, rho_a, tan_g = p[0], p[1], p[2], p[3], p[4], p[5]
     v_glide, max_acc, sink_g = p[6], p[9], p[13]
@@ -156,33 +177,43 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
         age_used[i] = math.nan
         n_used[i] = 0.0
         hcons[i] = math.nan
-        if L == i:  # the leader, a handed-over leader or a cut-off follower: its own glide
+        T = i  # whom i follows (leader-follower); i itself: its own glide
+        if L != i and mode == 1:  # the leader if i hears it, else the neighbour nearest it
+            for m in range(n):
+                k = order[m] if m > 0 else L
+                if k == i or (k != L and A[i, k] <= 0.0) or sent[i, k] < 0:
+                    continue
+                if (tick - sent[i, k]) / rate_hz <= timeout_s and \
+                        held[i, k, M_STATUS] != ST_LANDED:
+                    T = k
+                    break
+        if L == i or (mode == 1 and T == i):
+            # the leader, a handed-over leader, a cut-off follower, a follower who hears
+            # nobody to follow: its own glide, from where it was when it began to hold
+            if not holding[i]:
+                holding[i] = True
+                h0[i], x0[i] = r[i], X[i, sig.X_]
             acc = own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g, k_o, rho_a, ob)
             acc = min(max(acc, -max_acc), max_acc)
             vlaw[i] = v[i] + acc * dt
             continue
+        holding[i] = False
         h_i, x_i = X[i, sig.H], X[i, sig.X_]
-        if mode == 1:  # leader-follower: on the leader's broadcast state
-            age = (tick - sent[i, L]) / rate_hz
-            if sent[i, L] < 0 or age > timeout_s or held[i, L, M_STATUS] == ST_LANDED:
-                # the leader is alive to i (relayed news) but i does not hear it: hold
-                acc = own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g, k_o, rho_a, ob)
-                acc = min(max(acc, -max_acc), max_acc)
-                vlaw[i] = v[i] + acc * dt
-                continue
-            hL = held[i, L, M_H] + held[i, L, M_VREF] * age
-            xL = held[i, L, M_X] + held[i, L, M_GS] * age
-            hcons[i] = hL + d[i] - d[L]
+        if mode == 1:  # leader-follower: on the broadcast state of whom it follows
+            age = (tick - sent[i, T]) / rate_hz
+            hT = held[i, T, M_H] + held[i, T, M_VREF] * age
+            xT = held[i, T, M_X] + held[i, T, M_GS] * age
+            hcons[i] = hT + d[i] - d[T]
             e = hcons[i] - r[i]
             if lam2 > 0.0:
                 dv = lam1 / lam2 * e
                 reach = math.sqrt(0.5 * 2.0 * max_acc * abs(e))
-                acc = lam2 * (held[i, L, M_VREF] + min(max(dv, -reach), reach) - v[i])
+                acc = lam2 * (held[i, T, M_VREF] + min(max(dv, -reach), reach) - v[i])
             else:
-                acc = lam1 * e + lam2 * (held[i, L, M_VREF] - v[i])
+                acc = lam1 * e + lam2 * (held[i, T, M_VREF] - v[i])
             acc = min(max(acc, -max_acc), max_acc)
             vlaw[i] = v[i] + acc * dt
-            ex = xL - s_along[i] + s_along[L] - x_i
+            ex = xT - s_along[i] + s_along[T] - x_i
             age_used[i] = age
             n_used[i] = 1.0
         else:  # consensus: over the neighbours i hears in time
@@ -199,7 +230,9 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
                 hj = held[i, j, M_H] + held[i, j, M_VREF] * age
                 xj = held[i, j, M_X] + held[i, j, M_GS] * age
                 u += A[i, j] * (hj - h_i)
-                vbar += A[i, j] * held[i, j, M_VREF]
+                # a flaring neighbour's slowing sink is its flare's, not the glide's
+                vbar += A[i, j] * (held[i, j, M_VREF] if held[i, j, M_STATUS] == ST_FLYING
+                                   else -sink_g)
                 ex += A[i, j] * ((xj + s_along[j]) - (x_i + s_along[i]))
                 w += A[i, j]
                 n_used[i] += 1.0
@@ -211,7 +244,11 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
             vlaw[i] = min(max(vi, v[i] - max_acc * dt), v[i] + max_acc * dt)
             ex = ex / w if w > 0.0 else 0.0
         if fl[i, FLARING] <= 0.0 and k_x > 0.0:  # along track, out of the flare
-            speed[i] = min(max(v_glide + k_x * ex, v_lo), v_hi)
+            dv = min(max(k_x * ex, v_lo - v_glide), v_hi - v_glide)
+            # energy first: no faster while above the reference, no slower while below it
+            conflict = (h_i - r[i]) if dv > 0.0 else (r[i] - h_i)
+            gate = 1.0 - min(max(conflict - ENERGY_DEADBAND_M, 0.0) / ENERGY_FADE_M, 1.0)
+            speed[i] = v_glide + gate * dv
 
 
 class MeasuredFeedback:
@@ -243,6 +280,7 @@ class MeasuredFeedback:
         self.landed = np.zeros(n, dtype=np.bool_)
         self.fresh = np.zeros((n, n))
         self.leader_of = self.order[0] * np.ones(n, dtype=np.int64)
+        self.holding = np.arange(n) == self.order[0]  # the leader flies its glide from its IC
         self.payload = np.zeros((n, N_MSG + n))
         self.vlaw, self.speed, self.hcons = np.zeros(n), np.zeros(n), np.zeros(n)
         self.age_used, self.n_used = np.full(n, math.nan), np.zeros(n)
@@ -267,15 +305,11 @@ class MeasuredFeedback:
         net = self.network
         net.exchange(k, self.payload, self.alive)
         update_fresh(net.held, net.sent_tick, self.fresh, self.alive, k)
-        before = self.leader_of.copy()
         choose_leaders(self.fresh, self.order, k, self.rate_hz, self.timeout_s, self.leader_of)
-        for i in np.flatnonzero((self.leader_of != before)
-                                & (self.leader_of == np.arange(len(before)))):
-            h0[i], x0[i] = r[i], X[i, sig.X_]  # its own glide from where it is
         measured_law(X, net.held, net.sent_tick, self.A, self.leader_of, k, self.rate_hz,
                      self.timeout_s, self.mode, self.d, self.s, r, v, h0, x0, p, ob, dt,
                      self.along, self.vlaw, self.speed, self.hcons, self.age_used,
-                     self.n_used, fl)
+                     self.n_used, fl, self.order, self.holding)
         self.tick = k + 1
 
     def telemetry(self) -> np.ndarray:
