@@ -73,8 +73,8 @@ from coland.controllers.glide import GlideConfig, own_glide
 from coland.controllers.graph import SHAPES, adjacency, cut_off, fitted_gain, geometric_errors
 from coland.controllers.jit import kernel
 from coland.controllers.links import LinksConfig, Network
-from coland.controllers.measured import N_MSG, MeasuredFeedback
 from coland.controllers.measured import TELEMETRY as MEASURED_TELEMETRY
+from coland.controllers.measured import MeasuredFeedback, message_width
 from coland.controllers.trim_schedule import TrimSchedule, lookup
 
 CONSENSUS = 0
@@ -391,7 +391,7 @@ class Coordinator:
             n = len(agent_ids)
             rate = 1.0 / dt_s
             slots = np.zeros(n) if along_slots_m is None else np.asarray(along_slots_m, float)
-            net = Network(config.links, agent_ids, self._A, seed, rate, N_MSG + n)
+            net = Network(config.links, agent_ids, self._A, seed, rate, message_width(n))
             self._mf = MeasuredFeedback(net, self._A, self.mode, self.leader, self._d, slots,
                                         rate, config.timeout_s,
                                         (config.k_along_ps, config.speed_min_mps,

@@ -7,9 +7,10 @@ reference, so the fleet agrees by construction. Here each agent runs its own law
 them. Every reading where the paper is silent:
 
 * **Messages.** Each agent broadcasts its measured along-track position, altitude, vertical
-  speed, ground speed, whether it flares or has landed, and — for every agent k of the fleet —
-  the send time of the freshest message of k it knows of (its own: now). That last vector is a
-  heartbeat gossip: agent i knows how old its freshest news of every agent is, relayed or not,
+  speed, ground speed, its reference's vertical speed, whether it flares or has landed, and —
+  for each of the first :data:`SUCCESSION` agents of the succession order — the send time of
+  the freshest message of that agent it knows of (its own: now). That is a heartbeat gossip:
+  agent i knows how old its freshest news of the leader and its successors is, relayed or not,
   which is how it rechecks its connectivity to the leader online.
 * **Dead reckoning.** A neighbour's altitude and position are extrapolated over the message's
   age with the vertical and ground speed it carried (ĥ_j = h_j + ḣ_j·age): with 0.3 s latency
@@ -63,7 +64,8 @@ them. Every reading where the paper is silent:
   crash, a radio fault, a run of lost messages) is left out of i's law until it is heard
   again. An agent k is *lost* to i when i's freshest news of it, relayed or not, is older than
   ``timeout_s``. Each agent's leader is the first of the succession order — the scenario's
-  leader, then the agents in scenario order — that is not lost to it (itself never is). A
+  leader, then the agents in scenario order, the first :data:`SUCCESSION` of it — that is not
+  lost to it, or itself. A
   lost leader therefore hands over to the next agent; a follower cut off from the leader
   (every path broken) is its own leader and holds its own glide; a group cut off together
   follows the first of them. An agent that begins to fly its own glide anchors its 3° glide
@@ -97,16 +99,29 @@ ENERGY_DEADBAND_M = 2.0
 the direction the speed change would worsen, the change fades out over :data:`ENERGY_FADE_M`."""
 ENERGY_FADE_M = 8.0
 
+SUCCESSION = 4
+"""How many agents of the succession order (the leader first) carry a heartbeat in every message:
+a fixed width, so a message costs the same at 50 agents as at 3 (n heartbeats made the links'
+copy grow as n³: 120 µs per tick at 50 agents); a fleet that has lost all four follows nobody:
+each agent flies its own glide."""
+
+
+def message_width(n: int) -> int:
+    """Columns of a message in a fleet of ``n``: :data:`MSG` and the succession's heartbeats."""
+    return N_MSG + min(n, SUCCESSION)
+
+
 #: the telemetry columns of measured feedback, per agent
 TELEMETRY = ("link_age_max_s", "neighbours_heard", "leader_index")
 
 
 @kernel
 def pack_messages(X: np.ndarray, fl: np.ndarray, landed: np.ndarray, fresh: np.ndarray,
-                  v: np.ndarray, payload: np.ndarray) -> None:
-    """Every agent's broadcast (layout :data:`MSG` + heartbeats) from its measured state and
-    its reference's vertical speed ``v``."""
+                  v: np.ndarray, order: np.ndarray, payload: np.ndarray) -> None:
+    """Every agent's broadcast (layout :data:`MSG` + the heartbeats of the first agents of the
+    succession ``order``) from its measured state and its reference's vertical speed ``v``."""
     n = X.shape[0]
+    K = payload.shape[1] - N_MSG
     for j in range(n):
         payload[j, M_X] = X[j, sig.X_]
         payload[j, M_H] = X[j, sig.H]
@@ -115,37 +130,38 @@ def pack_messages(X: np.ndarray, fl: np.ndarray, landed: np.ndarray, fresh: np.n
         payload[j, M_VREF] = v[j]
         payload[j, M_STATUS] = (ST_LANDED if landed[j] else
                                 ST_FLARING if fl[j, FLARING] > 0.0 else ST_FLYING)
-        for k in range(n):
-            payload[j, N_MSG + k] = fresh[j, k]
+        for m in range(K):
+            payload[j, N_MSG + m] = fresh[j, order[m]]
 
 
 @kernel
 def update_fresh(held: np.ndarray, sent: np.ndarray, fresh: np.ndarray, alive: np.ndarray,
-                 tick: int) -> None:
-    """Each agent's freshest news of every agent (a send tick), from its own clock and the
-    heartbeats of the messages it holds."""
+                 order: np.ndarray, tick: int) -> None:
+    """Each agent's freshest news (a send tick) of itself and of the first agents of the
+    succession ``order``, from its own clock and the heartbeats of the messages it holds."""
     n = fresh.shape[0]
+    K = held.shape[2] - N_MSG
     for i in range(n):
         if alive[i]:
             fresh[i, i] = tick
         for j in range(n):
             if sent[i, j] < 0:
                 continue
-            for k in range(n):
-                h = held[i, j, N_MSG + k]
-                if h > fresh[i, k]:
-                    fresh[i, k] = h
+            for m in range(K):
+                h = held[i, j, N_MSG + m]
+                if h > fresh[i, order[m]]:
+                    fresh[i, order[m]] = h
 
 
 @kernel
-def choose_leaders(fresh: np.ndarray, order: np.ndarray, tick: int, rate_hz: float,
+def choose_leaders(fresh: np.ndarray, order: np.ndarray, K: int, tick: int, rate_hz: float,
                    timeout_s: float, leader_of: np.ndarray) -> None:
-    """``leader_of[i]``: the first agent of the succession ``order`` not lost to i (itself
-    never is)."""
+    """``leader_of[i]``: the first of the first ``K`` agents of the succession ``order`` not
+    lost to i, or i itself (it never is lost to itself)."""
     n = fresh.shape[0]
     for i in range(n):
         leader_of[i] = i
-        for m in range(n):
+        for m in range(K):
             k = order[m]
             if k == i or (tick - fresh[i, k]) / rate_hz <= timeout_s:
                 leader_of[i] = k
@@ -281,7 +297,7 @@ class MeasuredFeedback:
         self.fresh = np.zeros((n, n))
         self.leader_of = self.order[0] * np.ones(n, dtype=np.int64)
         self.holding = np.arange(n) == self.order[0]  # the leader flies its glide from its IC
-        self.payload = np.zeros((n, N_MSG + n))
+        self.payload = np.zeros((n, message_width(n)))
         self.vlaw, self.speed, self.hcons = np.zeros(n), np.zeros(n), np.zeros(n)
         self.age_used, self.n_used = np.full(n, math.nan), np.zeros(n)
         self.tick = 0
@@ -301,11 +317,12 @@ class MeasuredFeedback:
         k = self.tick
         for j in np.flatnonzero(self.alive):
             self.fresh[j, j] = k
-        pack_messages(X, fl, self.landed, self.fresh, v, self.payload)
+        pack_messages(X, fl, self.landed, self.fresh, v, self.order, self.payload)
         net = self.network
         net.exchange(k, self.payload, self.alive)
-        update_fresh(net.held, net.sent_tick, self.fresh, self.alive, k)
-        choose_leaders(self.fresh, self.order, k, self.rate_hz, self.timeout_s, self.leader_of)
+        update_fresh(net.held, net.sent_tick, self.fresh, self.alive, self.order, k)
+        choose_leaders(self.fresh, self.order, SUCCESSION, k, self.rate_hz, self.timeout_s,
+                       self.leader_of)
         measured_law(X, net.held, net.sent_tick, self.A, self.leader_of, k, self.rate_hz,
                      self.timeout_s, self.mode, self.d, self.s, r, v, h0, x0, p, ob, dt,
                      self.along, self.vlaw, self.speed, self.hcons, self.age_used,
