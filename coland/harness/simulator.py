@@ -135,7 +135,8 @@ class Simulator:
         self.stack.reference.reset(self._Xm, trim_schedule(sc))
         for c in self.stack.controllers:
             c.reset(T)
-        self._probes, columns = _probes(self.stack.controllers)
+        # the controllers' columns, then the reference layer's (measured feedback: link ages)
+        self._probes, columns = _probes([*self.stack.controllers, self.stack.reference])
         self._G = np.full((n, len(columns)), np.nan)
         self._R = self.stack.reference.reference(self._Xm, 0.0)
         self._missed = getattr(self.stack.reference, "missed_approach", None)
