@@ -210,6 +210,10 @@ class CoordinationConfig:
         if self.consensus_time_s > 0.0 and self.mode != "consensus":
             return [f"{prefix}consensus_time_s: has no effect in mode {self.mode!r} (only "
                     "consensus has a consensus gain)"]
+        if self.consensus_time_s > 0.0 and self.feedback == "measured":
+            return [f"{prefix}consensus_time_s: fits the gain of reference feedback's first-order "
+                    "law; measured feedback feeds the neighbours' rates forward and flies "
+                    "k_consensus_ps as given (controllers/measured.py)"]
         if self.graph == "geometric":
             msgs = geometric_errors(positions, self.radius_m, ids, self.leader_index(ids),
                                     prefix)

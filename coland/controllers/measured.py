@@ -25,6 +25,12 @@ them. Every reading where the paper is silent:
   5 m/s headwind against the nominal 2.41), and a fixed nominal term needs a standing error
   (k · Δh = 0.26 m/s, Δh ≈ 2.6 m) to follow it; measured on the nominal sample of
   ``scenario1-measured``: consensus error RMS 5.08 m with the nominal term, 1.57 m with v̄.
+  The feed-forward also makes the fleet's agreement second order, so the gain need not fit the
+  graph as in reference feedback (``consensus_time_s``, :func:`coland.controllers.graph.
+  fitted_gain`): 20 agents in still air at k = 0.1 /s land within 0.025 s on a ring, a chain,
+  a star, a complete and a geometric graph (reference feedback: 5.7 s on the geometric graph),
+  and the gain fitted to a 20-ring for the first-order law (5 /s) makes it unstable through the
+  aircraft's path lag (spread 32 s), so ``consensus_time_s`` is an error here.
   Dead reckoning uses the same broadcast reference vertical speed (smooth; the measured ḣ
   carries the turbulence). A neighbour that flares counts in v̄ with the glide's sink: its
   flare is slowing *its* descent, and followers that slowed with it floated into their own

@@ -94,7 +94,7 @@ def test_shipped_scenarios_load_with_consistent_time_base(name):
     assert sc.name == name.split(".v")[0], "a shipped scenario's name is its file name"
     assert sc.dt_s == 1.0 / sc.rate_hz, "dt_s is 1 / rate_hz"
     # the paper's 320 s; its campaigns fly 400 s (a headwind slows the approach)
-    duration = 400 if "-turbulence" in name else 320
+    duration = 320 if name.split(".v")[0] in ("scenario1", "scenario2") else 400
     assert sc.n_ticks == round(sc.duration_s * sc.rate_hz) == duration * 120, \
         f"{duration} s at 120 Hz"
     assert abs(sc.n_ticks * sc.dt_s - sc.duration_s) <= sc.dt_s / 2, "n_ticks spans duration_s"
