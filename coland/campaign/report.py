@@ -60,13 +60,39 @@ def format_summary(summary: dict[str, Any], title: str = "") -> str:
         marks.append(f"{name} {_f(g['value'], '.4g')} {g['goal']} {state}")
     lines.append("  goals: " + "; ".join(marks))
     sweep = summary.get("sweep")
-    if sweep:
+    if sweep and "cells" in sweep:
+        lines += grid_lines(sweep)
+    elif sweep:
         lines.append(f"by {sweep['name']}:")
         for v in sweep["values"]:
             lines.append(f"  {sweep['name']} = {v['value']}: " + success_line(v["success"])
                          + f", p99 sink {_f(v['touchdown_sink_rate_mps']['p99'], '.3f')} m/s,"
                          f" p95 spread {_f(v['touchdown_spread_s']['p95'], '.2f')} s")
     return "\n".join(lines)
+
+
+def grid_lines(sweep: dict[str, Any]) -> list[str]:
+    """The table of a grid's cells (``summary["sweep"]`` of :mod:`.grid`): a row per cell,
+    the swept values first, then success k/n, its rate and Clopper–Pearson interval, the p95
+    touchdown spread, the p99 sink rate and the p1 separation."""
+    names = sweep["names"]
+    widths = [max(len(n), 6) for n in names]
+    head = "  ".join(f"{n:>{w}}" for n, w in zip(names, widths, strict=True))
+    out = [f"by {' x '.join(names)}:",
+           f"  {head}  {'success':>9} {'rate %':>6} {'95 % CP %':>11} {'p95 spread s':>12} "
+           f"{'p99 sink m/s':>12} {'p1 sep m':>8}"]
+    for cell in sweep["cells"]:
+        vals = "  ".join(f"{_f(cell['values'][n], '.4g'):>{w}}"
+                         for n, w in zip(names, widths, strict=True))
+        s = cell["success"]
+        rate = "-" if s["rate"] is None else f"{100 * s['rate']:.1f}"
+        ci = ("-" if s["ci95_low"] is None else
+              f"{100 * s['ci95_low']:.1f}-{100 * s['ci95_high']:.1f}")
+        out.append(f"  {vals}  {str(s['k']) + '/' + str(s['n']):>9} {rate:>6} {ci:>11} "
+                   f"{_f(cell['touchdown_spread_s']['p95'], '.2f'):>12} "
+                   f"{_f(cell['touchdown_sink_rate_mps']['p99'], '.3f'):>12} "
+                   f"{_f(cell['min_separation_m']['p1'], '.1f'):>8}")
+    return out
 
 
 def format_comparison(doc: dict[str, Any]) -> str:
@@ -87,4 +113,4 @@ def format_comparison(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["format_comparison", "format_summary", "success_line"]
+__all__ = ["format_comparison", "format_summary", "grid_lines", "success_line"]

@@ -5,7 +5,8 @@
 one from its checkpoint. Both go through :func:`fly_remaining`:
 
 1. the jobs are the runs the checkpoint lacks (run ``r`` flies sample ``r % runs`` at sweep
-   value ``r // runs``), in run order;
+   value ``r // runs``; with two ``--sweep`` names, in cell ``r // runs`` of their grid,
+   :mod:`.grid`), in run order;
 2. the executor (:mod:`coland.parallel`: this process, a spawn pool or Dask) streams the records
    as they complete (:meth:`~coland.parallel.Executor.imap_unordered`); each is checkpointed
    (one fsynced line of ``runs.jsonl``) the moment it arrives, then counted on the progress bar
@@ -34,15 +35,17 @@ import dataclasses
 import json
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from coland.campaign.fly import TELEMETRY_MODES, FlyRun, Job, RunRecord, columns, one_line
 from coland.campaign.fly import write_folder as _write_folder
+from coland.campaign.grid import GridFlyRun, grid_columns, grid_summary
 from coland.campaign.stats import summarize
 from coland.campaign.store import CampaignFolder, Settings, csv_text, now_utc
-from coland.campaign.sweep import apply_sweep, parse_sweep
+from coland.campaign.sweep import apply_cell, apply_sweep, grid_cells, parse_grid
 from coland.harness.scenario import Scenario, ScenarioError
 from coland.parallel import WORKER_DIED, Executor
 
@@ -67,8 +70,9 @@ class Result:
 
 
 def plan(scenario: Scenario, source: str, *, runs: int, seed: int | None = None,
-         telemetry: str = "failed", sweep: str | None = None) -> Settings:
-    """The settings of a new campaign (ScenarioError naming the option when one is wrong)."""
+         telemetry: str = "failed", sweep: str | Sequence[str] | None = None) -> Settings:
+    """The settings of a new campaign (ScenarioError naming the option when one is wrong);
+    ``sweep``: one ``NAME=v1,...`` or a sequence of at most two (a grid, :mod:`.grid`)."""
     if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
         raise ScenarioError(f"--runs: expected an integer >= 1, got {runs!r}")
     seed = scenario.seed if seed is None else seed
@@ -77,13 +81,18 @@ def plan(scenario: Scenario, source: str, *, runs: int, seed: int | None = None,
     if telemetry not in TELEMETRY_MODES:
         raise ScenarioError(f"--telemetry: expected one of {', '.join(TELEMETRY_MODES)}, got "
                             f"{telemetry!r}")
+    texts = [] if sweep is None else [sweep] if isinstance(sweep, str) else list(sweep)
+    axes = parse_grid(texts, scenario)
     return Settings(scenario=scenario, source=source, campaign_seed=seed, runs=runs,
-                    telemetry=telemetry,
-                    sweep=None if sweep is None else parse_sweep(sweep, scenario))
+                    telemetry=telemetry, sweep=axes[0] if len(axes) == 1 else None,
+                    grid=axes if len(axes) > 1 else None)
 
 
 def variants(settings: Settings) -> tuple[Scenario, ...]:
-    """The scenario of every sweep value (the scenario alone without a sweep)."""
+    """The scenario of every sweep value or grid cell (the scenario alone without a sweep)."""
+    if settings.grid is not None:
+        return tuple(apply_cell(settings.scenario, settings.grid, cell)
+                     for cell in grid_cells(settings.grid))
     if settings.sweep is None:
         return (settings.scenario,)
     name, values = settings.sweep
@@ -92,6 +101,11 @@ def variants(settings: Settings) -> tuple[Scenario, ...]:
 
 def task(settings: Settings, runs_dir: Path | None) -> FlyRun:
     """The campaign's worker task (``runs_dir`` None: the flights of folders come back)."""
+    if settings.grid is not None:
+        return GridFlyRun(variants=variants(settings), campaign_seed=settings.campaign_seed,
+                          source=settings.source, telemetry=settings.telemetry,
+                          runs_dir=None if runs_dir is None else str(runs_dir.resolve()),
+                          grid=settings.grid)
     return FlyRun(variants=variants(settings), campaign_seed=settings.campaign_seed,
                   source=settings.source, sweep=settings.sweep, telemetry=settings.telemetry,
                   runs_dir=None if runs_dir is None else str(runs_dir.resolve()))
@@ -147,13 +161,20 @@ def fly_remaining(folder: CampaignFolder, executor: Executor, progress: bool) ->
         raise CampaignInterrupted(folder.final, len(folder.done), settings.total, exc) from exc
     bar.close()
     rows = [json.loads(json.dumps(folder.done[r].row)) for r in range(settings.total)]
-    summary = summarize(rows, settings.scenario.agent_ids,
-                        None if settings.sweep is None else settings.sweep[0])
+    summary = summarize_rows(settings, rows)
     session.update(ended_utc=now_utc(), wall_s=round(time.perf_counter() - t0, 3),
                    interrupted=False)
     folder.add_session(session)
     final = folder.finish(csv_text(rows, table_columns(settings, rows)), summary)
     return Result(folder=final, rows=rows, summary=summary, flown=session["runs_flown"])
+
+
+def summarize_rows(settings: Settings, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """``summary.json`` of the campaign's rows in run order (:mod:`.stats`, :mod:`.grid`)."""
+    ids = settings.scenario.agent_ids
+    if settings.grid is not None:
+        return grid_summary(rows, ids, settings.grid, settings.runs)
+    return summarize(rows, ids, None if settings.sweep is None else settings.sweep[0])
 
 
 def table_columns(settings: Settings, rows: list[dict[str, Any]]) -> list[str]:
@@ -164,6 +185,8 @@ def table_columns(settings: Settings, rows: list[dict[str, Any]]) -> list[str]:
         for k in row:
             if k.startswith("sample."):
                 names.setdefault(k[len("sample."):])
+    if settings.grid is not None:
+        return grid_columns(settings.scenario.agent_ids, list(names), settings.grid)
     return columns(settings.scenario.agent_ids, list(names),
                    None if settings.sweep is None else settings.sweep[0])
 
@@ -216,4 +239,4 @@ class _Bar:
 
 
 __all__ = ["CampaignInterrupted", "Result", "fly_remaining", "jobs", "plan", "resume", "start",
-           "table_columns", "task", "variants"]
+           "summarize_rows", "table_columns", "task", "variants"]

@@ -12,7 +12,8 @@ Files:
 * ``campaign.json`` — the settings, written once at the start: the fully resolved scenario
   (its ``[dispersion]`` table included, so a resume samples exactly the same runs, whatever the
   scenario file has become), where it came from, the campaign seed, the runs per sweep value,
-  the sweep, ``--telemetry``. A resume reads nothing else to know what to fly.
+  the sweep (``{name, values}``; a grid's two as a list of them), ``--telemetry``. A resume
+  reads nothing else to know what to fly.
 * ``runs.jsonl`` — **the checkpoint**: one JSON line per completed run, in the order of
   completion (``run``, its ``row``, its ``folder``, its ``wall_s``), each written with one
   ``write`` and ``fsync`` before the next result is taken, so a hard kill (SIGKILL, power loss)
@@ -35,6 +36,7 @@ import contextlib
 import csv
 import io
 import json
+import math
 import os
 import shutil
 from dataclasses import dataclass
@@ -81,20 +83,35 @@ class Settings:
     runs: int
     telemetry: str = "failed"
     sweep: tuple[str, tuple[Any, ...]] | None = None
+    grid: tuple[tuple[str, tuple[Any, ...]], ...] | None = None
+    """Two swept names (``--sweep`` twice): their product; ``sweep`` is then None."""
+
+    @property
+    def axes(self) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+        """The swept names and their values: the grid's two, the sweep's one, or none."""
+        if self.grid is not None:
+            return self.grid
+        return () if self.sweep is None else (self.sweep,)
 
     @property
     def total(self) -> int:
-        """Runs in the campaign: ``runs`` at every sweep value."""
-        return self.runs * (1 if self.sweep is None else len(self.sweep[1]))
+        """Runs in the campaign: ``runs`` at every sweep value (every cell of a grid)."""
+        return self.runs * math.prod(len(values) for _, values in self.axes)
 
     def to_json(self) -> dict[str, Any]:
         """The ``campaign.json`` document."""
         return {"format": FORMAT, "coland_version": __version__, "source": self.source,
                 "campaign_seed": self.campaign_seed, "runs": self.runs,
                 "total_runs": self.total, "telemetry": self.telemetry,
-                "sweep": None if self.sweep is None else
-                {"name": self.sweep[0], "values": list(self.sweep[1])},
+                "sweep": self._sweep_json(),
                 "agents": list(self.scenario.agent_ids), "scenario": self.scenario.to_dict()}
+
+    def _sweep_json(self) -> Any:
+        """``campaign.json``'s ``sweep``: None, ``{name, values}``, or a grid's list of them."""
+        if self.grid is not None:
+            return [{"name": n, "values": list(v)} for n, v in self.grid]
+        return None if self.sweep is None else {"name": self.sweep[0],
+                                                "values": list(self.sweep[1])}
 
     @classmethod
     def from_json(cls, doc: Any, where: str) -> Settings:
@@ -106,8 +123,10 @@ class Settings:
             return cls(scenario=sc, source=str(doc["source"]),
                        campaign_seed=int(doc["campaign_seed"]), runs=int(doc["runs"]),
                        telemetry=str(doc["telemetry"]),
-                       sweep=None if sweep is None else (str(sweep["name"]),
-                                                         tuple(sweep["values"])))
+                       sweep=None if sweep is None or isinstance(sweep, list) else
+                       (str(sweep["name"]), tuple(sweep["values"])),
+                       grid=tuple((str(a["name"]), tuple(a["values"])) for a in sweep)
+                       if isinstance(sweep, list) else None)
         except ScenarioError as exc:
             raise CampaignError(str(exc)) from None
         except (KeyError, TypeError, ValueError) as exc:

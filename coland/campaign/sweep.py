@@ -11,11 +11,22 @@ the words themselves for a text field (``atmosphere.turbulence.intensity=light,m
 ``true``/``false`` for a flag. The swept scenario is validated like a file: a value out of range,
 or one its other fields would ignore (a W20 under a preset intensity), is one line naming the
 sweep and the field.
+
+**A grid** (``--sweep`` given twice, :func:`parse_grid`): the product of two sweeps, the first
+name outer, the second inner (cell ``c`` is value ``c // n2`` of the first name and ``c % n2``
+of the second, :func:`grid_cells`); every cell flies the same samples, paired like the values
+of one sweep. Two is the limit (:data:`MAX_NAMES`): a third name multiplies the runs again and
+has no figure. The two names must set different fields (a name given twice, or
+``agents.x_m`` with ``agents.A1.x_m``, is an error), and every cell is validated as a scenario
+(a pair of values may be out of bounds together though each is valid alone), so a bad cell is a
+line naming both ``--sweep`` values before anything flies.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Sequence
 from typing import Any
 
 from coland.harness.scenario import Scenario, ScenarioError, scenario_from_dict
@@ -43,6 +54,51 @@ def apply_sweep(scenario: Scenario, name: str, value: Any) -> Scenario:
     data = scenario.to_dict()
     _set(data, name, value)
     return scenario_from_dict(data, source=f"--sweep {name}={value}", resolved=True)
+
+
+MAX_NAMES = 2
+"""Names a grid may sweep (``--sweep`` given at most twice)."""
+
+Axis = tuple[str, tuple[Any, ...]]
+"""``(name, values)`` of one swept field."""
+
+
+def parse_grid(texts: Sequence[str], scenario: Scenario) -> tuple[Axis, ...]:
+    """The axes of ``--sweep`` given once per text (module doc); ScenarioError naming
+    ``--sweep`` for a third name, a name given twice, two names setting one field, or a cell
+    that is not a valid scenario."""
+    if len(texts) > MAX_NAMES:
+        names = ", ".join(t.partition("=")[0].strip() for t in texts)
+        raise ScenarioError(f"--sweep: at most {MAX_NAMES} names, got {len(texts)} ({names})")
+    axes = tuple(parse_sweep(t, scenario) for t in texts)
+    data = scenario.to_dict()
+    seen: dict[tuple[int, Any], str] = {}
+    for name, _ in axes:
+        if any(name == other for other in seen.values()):
+            raise ScenarioError(f"--sweep {name}: given twice (one --sweep per name)")
+        for node, key in _targets(data, name):
+            other = seen.setdefault((id(node), key), name)
+            if other != name:
+                raise ScenarioError(f"--sweep {name}: sets the same field as --sweep {other}")
+    if len(axes) > 1:
+        for cell in grid_cells(axes):
+            apply_cell(scenario, axes, cell)
+    return axes
+
+
+def grid_cells(axes: Sequence[Axis]) -> list[tuple[Any, ...]]:
+    """The cells of the grid, the first name outer (module doc)."""
+    return list(itertools.product(*(values for _, values in axes)))
+
+
+def apply_cell(scenario: Scenario, axes: Sequence[Axis], cell: Sequence[Any]) -> Scenario:
+    """``scenario`` with every axis's field set to the cell's value (validated again)."""
+    data = scenario.to_dict()
+    for (name, _), value in zip(axes, cell, strict=True):
+        _set(data, name, value)
+    where = " ".join(f"--sweep {name}={value}" for (name, _), value in zip(axes, cell,
+                                                                            strict=True))
+    return scenario_from_dict(data, source=where, resolved=True)
 
 
 def _targets(data: dict[str, Any], name: str) -> list[tuple[Any, str]]:
@@ -117,4 +173,5 @@ def _parse(text: str, nominal: Any, name: str) -> Any:
     raise bad
 
 
-__all__ = ["apply_sweep", "parse_sweep"]
+__all__ = ["MAX_NAMES", "Axis", "apply_cell", "apply_sweep", "grid_cells", "parse_grid",
+           "parse_sweep"]

@@ -32,7 +32,8 @@ def campaign_group() -> None:
 
     \b
     coland campaign SCENARIO --runs N [--seed S] [--workers K | --dask ADDRESS|local]
-                    [--out DIR] [--telemetry failed|all|none] [--sweep NAME=v1,v2,...]
+                    [--out DIR] [--telemetry failed|all|none] [--sweep NAME=v1,v2,...
+                    [--sweep NAME2=w1,w2,...]]
     coland campaign --resume DIR [--workers K | --dask ...]
     coland campaign compare DIR_A DIR_B [--json] [--out FILE]
 
@@ -61,20 +62,25 @@ def campaign_group() -> None:
 @click.option("--telemetry", type=click.Choice(_TELEMETRY), default="failed", show_default=True,
               help="Run folders to keep under DIR/runs/run-XXXXX: of every failed run, of all "
                    "runs, or none.")
-@click.option("--sweep", default=None, metavar="NAME=v1,v2,...",
+@click.option("--sweep", multiple=True, metavar="NAME=v1,v2,...",
               help="Fly the --runs samples at each value of one scenario field (a dotted name, "
-                   "e.g. atmosphere.wind.speed_mps=0,5,10) and report the success per value.")
+                   "e.g. atmosphere.wind.speed_mps=0,5,10) and report the success per value. "
+                   "Given twice: at every cell of the two fields' grid (the first name outer), "
+                   "e.g. --sweep coordination.links.latency_s=0,0.5,1 --sweep "
+                   "coordination.links.loss=0,0.2,0.5.")
 @click.option("--controller", type=str, default=None,
               help="Longitudinal controller (overrides the scenario): fuzzy, pid or "
                    "'package.module:ClassName'. Two campaigns of one scenario and seed with two "
                    "controllers fly the same samples (`coland campaign compare`).")
 @click.option("--no-figures", is_flag=True,
-              help="Do not draw DIR/figures/ (touchdowns.png, ecdf.png, sweep.png).")
+              help="Do not draw DIR/figures/ (touchdowns.png, ecdf.png, sweep.png: success "
+                   "against one swept field, or heat maps of success and p95 touchdown spread "
+                   "over two).")
 @click.option("--progress/--no-progress", default=None, show_default="on a terminal only",
               help="Show the progress bar (successes so far, ETA) on stderr.")
 def campaign_run_cmd(scenario: str | None, runs: int | None, seed: int | None,
                      workers: int | None, dask: str | None, out: Path | None,
-                     resume_dir: Path | None, telemetry: str, sweep: str | None,
+                     resume_dir: Path | None, telemetry: str, sweep: tuple[str, ...],
                      controller: str | None, no_figures: bool, progress: bool | None) -> None:
     """Fly a campaign of SCENARIO (a .toml file or a shipped name): --runs samples of its
     [dispersion] table, in parallel.
@@ -144,7 +150,8 @@ def _figures(folder: Path) -> None:
 
 
 def _plan(scenario: str | None, runs: int | None, seed: int | None, telemetry: str,
-          sweep: str | None, out: Path | None, controller: str | None) -> tuple[Any, Path]:
+          sweep: tuple[str, ...], out: Path | None, controller: str | None
+          ) -> tuple[Any, Path]:
     from coland.api import apply_overrides, prepare, resolve
     from coland.campaign import runner
     from coland.campaign.store import CampaignError, taken_message
@@ -159,7 +166,8 @@ def _plan(scenario: str | None, runs: int | None, seed: int | None, telemetry: s
         sc = apply_overrides(sc, controller=controller)
         source = f"{source}, --controller {controller}"
     prepare(scenario, sc)  # the aircraft and a user's controller, before any folder exists
-    settings = runner.plan(sc, source, runs=runs, seed=seed, telemetry=telemetry, sweep=sweep)
+    settings = runner.plan(sc, source, runs=runs, seed=seed, telemetry=telemetry,
+                           sweep=list(sweep))
     folder = out if out is not None else default_run_dir(Path("runs"), f"{sc.name}-campaign")
     msg = taken_message(folder)
     if msg is not None:
