@@ -1,9 +1,10 @@
 """A finished campaign's figures (:mod:`coland.plots.campaign`), drawn from its ``runs.csv``
 into ``DIR/figures/``: ``touchdowns.png`` (touchdown points with their 2σ ellipses),
 ``ecdf.png`` (touchdown sink rate and spread against the limits and goals) and, with a sweep,
-``sweep.png`` (success rate against the swept value). They are drawn after the folder is
-complete (a figure that cannot be drawn loses no run) and can be drawn again from the folder
-alone (:func:`draw`)."""
+``sweep.png`` (success rate against the swept value; with two swept names the heat maps of
+success and p95 touchdown spread over their grid, :mod:`coland.plots.sweep_grid`). They are
+drawn after the folder is complete (a figure that cannot be drawn loses no run) and can be drawn
+again from the folder alone (:func:`draw`)."""
 
 from __future__ import annotations
 
@@ -27,7 +28,12 @@ def draw(folder: Path, settings: Settings) -> list[Path]:
     title = sc.description or sc.name
     paths = [touchdown_figure(runs, sc.agent_ids, out / "touchdowns.png", title=title),
              ecdf_figure(runs, sc.agent_ids, sc.limits, out / "ecdf.png", title=title)]
-    if settings.sweep is not None:
+    if settings.grid is not None:
+        from coland.plots.sweep_grid import sweep_grid_figure
+
+        names = [name for name, _ in settings.grid]
+        paths.append(sweep_grid_figure(runs, names, out / "sweep.png"))
+    elif settings.sweep is not None:
         name = settings.sweep[0]
         paths.append(sweep_figure(sweep_rows(runs, name), name, out / "sweep.png"))
     return paths
