@@ -9,6 +9,11 @@ back through a pipe and is raised here, as if the figure had been drawn here. Wh
 is not the platform's (Windows, macOS), inside a worker process (a process pool or a Dask
 worker already uses the cores) or while other Python threads run, every figure is drawn here,
 one after the other.
+
+With the run's scenario (``scenario=``), a run whose coordination mode is ``consensus`` or
+``leader_follower`` also gets ``consensus.png`` (:mod:`coland.plots.consensus`: each follower's
+actual altitude minus its target against time), drawn here after the other three and returned
+last (:func:`figure_names`). The three figures are drawn exactly as without it.
 """
 
 from __future__ import annotations
@@ -23,12 +28,23 @@ from pathlib import Path
 
 import pandas as pd
 
-from coland.harness.scenario import Obstacle
+from coland.harness.scenario import Obstacle, Scenario
 from coland.plots.flight import actuators_figure, states_figure, trajectory_figure
 from coland.plots.style import save_figure
 
 FIGURES = ("states.png", "actuators.png", "trajectory.png")
-"""The files of a run's ``figures/`` folder, in this order."""
+"""The files of every run's ``figures/`` folder, in this order."""
+CONSENSUS_FIGURE = "consensus.png"
+"""The consensus error figure of a coordinated run (module doc)."""
+
+
+def figure_names(scenario: Scenario | None = None) -> tuple[str, ...]:
+    """The figure files :func:`write_run_figures` writes for a run of ``scenario``."""
+    from coland.plots.consensus import targets
+
+    if scenario is not None and targets(scenario) is not None:
+        return (*FIGURES, CONSENSUS_FIGURE)
+    return FIGURES
 
 
 def _cores() -> int:
@@ -48,9 +64,10 @@ def parallel_default() -> bool:
 
 
 def write_run_figures(df: pd.DataFrame, obstacle: Obstacle | None, title: str, folder: Path,
-                      dpi: int = 150, parallel: bool | None = None) -> list[Path]:
-    """Draw the run's figures into ``folder`` (PNG); return their paths in :data:`FIGURES`
-    order. Existing files are replaced.
+                      dpi: int = 150, parallel: bool | None = None,
+                      scenario: Scenario | None = None) -> list[Path]:
+    """Draw the run's figures into ``folder`` (PNG); return their paths in
+    :func:`figure_names` order. Existing files are replaced.
 
     Args:
         df: The run's telemetry table.
@@ -59,6 +76,8 @@ def write_run_figures(df: pd.DataFrame, obstacle: Obstacle | None, title: str, f
         folder: Existing folder to write into.
         dpi: Resolution of the PNG files.
         parallel: Draw ``states.png`` in a forked process (default: :func:`parallel_default`).
+        scenario: The run's scenario: with a coordination mode that has one, ``consensus.png``
+            too (module doc).
 
     Raises:
         OSError: A file cannot be written (from whichever process drew it).
@@ -68,18 +87,25 @@ def write_run_figures(df: pd.DataFrame, obstacle: Obstacle | None, title: str, f
         "actuators.png": lambda: actuators_figure(df, title=title),
         "trajectory.png": lambda: trajectory_figure(df, obstacle, title=title),
     }
-    paths = [folder / name for name in FIGURES]
+    names = figure_names(scenario)
+    paths = [folder / name for name in names]
 
     def save(name: str) -> None:
         save_figure(draw[name](), folder / name, dpi=dpi)
 
+    if CONSENSUS_FIGURE in names:
+        from coland.plots.consensus import draw_consensus
+
+        sc = scenario
+        assert sc is not None  # figure_names gives the figure only with a scenario
+        draw[CONSENSUS_FIGURE] = lambda: draw_consensus(df, sc, title=title)
     if not (parallel_default() if parallel is None else parallel):
-        for name in FIGURES:  # one open figure at a time
+        for name in names:  # one open figure at a time
             save(name)
         return paths
     join = _fork(lambda: save("states.png"))
     try:
-        for name in FIGURES[1:]:
+        for name in names[1:]:
             save(name)
     finally:
         join()

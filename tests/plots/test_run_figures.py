@@ -223,7 +223,7 @@ def test_write_figures_titles_with_the_description_or_the_name(monkeypatch, tmp_
 
     seen = []
     monkeypatch.setattr(runfigs, "write_run_figures",
-                        lambda df, ob, title, folder, dpi=150: seen.append(title) or [])
+                        lambda df, ob, title, folder, dpi=150, **kw: seen.append(title) or [])
     f = shipped_flights["scenario1"]
     api.write_figures(f.telemetry, f.scenario, tmp_path / "a")
     api.write_figures(f.telemetry, f.scenario.replace(description=""), tmp_path / "b")
