@@ -211,7 +211,8 @@ def test_without_the_along_track_law_the_spread_stays():
 def test_age_used_is_latency_plus_broadcast_period():
     """With 10 Hz broadcasts at 0.3 s latency on clean links, every message a follower uses is
     between 0.3 s old (just arrived) and 0.3 s + one broadcast period (4 controller ticks of
-    40 Hz, less one tick: the next message arrives then) = 0.375 s old; the leader uses none."""
+    40 Hz, less one tick: the next message arrives then) = 0.375 s old; the leader uses none.
+    The telemetry columns link_age_max_s, neighbours_heard and leader_index are these."""
     tr = fly(measured_scenario(duration_s=30.0, rate_hz=10.0, latency_s=0.3))
     rows = slice(tr.at(1.0), None)  # the first message arrives at 0.3 s
     age = tr.age_s[rows, 1:]
@@ -219,12 +220,19 @@ def test_age_used_is_latency_plus_broadcast_period():
     assert age.min() == pytest.approx(0.3, abs=1e-9)
     assert age.max() == pytest.approx(0.375, abs=1e-9)
     assert set(np.unique(np.round(age * 40.0))) == {12.0, 13.0, 14.0, 15.0}
+    # The telemetry (a row every 6 FDM ticks = every 2nd controller tick) shows the same
+    # values at its ticks: ages 12 and 14 ticks only (in phase with the 4-tick broadcasts).
     T = tr.telemetry
-    if "link_age_max_s" not in T.columns:
-        pytest.skip("telemetry column link_age_max_s not wired yet")
+    row = {round(t * 40.0): k for k, t in enumerate(tr.t_s)}
+    T = T[(T.tick % 3 == 0) & (T.tick // 3).isin(list(row))]
+    assert len(T) > 3 * 29 * 20
+    k = np.array([row[t] for t in T.tick // 3])
+    i = T.agent.str[1:].astype(int).to_numpy() - 1
+    np.testing.assert_array_equal(T.link_age_max_s.to_numpy(), tr.age_s[k, i])
+    np.testing.assert_array_equal(T.neighbours_heard.to_numpy(), tr.heard[k, i])
+    np.testing.assert_array_equal(T.leader_index.to_numpy(), tr.leader[k, i])
     a = T[(T.agent != "A1") & (T.time_s >= 1.0)].link_age_max_s
-    assert a.min() == pytest.approx(0.3, abs=1e-9)
-    assert a.max() == pytest.approx(0.375, abs=1e-9)
+    assert set(np.round(a * 40.0)) == {12.0, 14.0}
 
 
 def test_dead_reckoning_carries_the_leader_over_the_latency():

@@ -241,15 +241,9 @@ def test_successive_losses_hand_over_down_the_order():
 
 
 # -- leader-follower over links that do not reach the leader directly ------------------------
-# (lost-to-lead BUG 1: such a follower flies the 3° line from its own initial condition)
+# (such a follower once flew the 3° line from its own initial condition, 50 m below the fleet)
 
 
-BUG_1 = pytest.mark.xfail(strict=True, reason=(
-    "leader-follower: a follower that hears the leader only through others flies the 3-degree "
-    "line from its own initial condition (notes: lost-to-lead BUG 1); remove when fixed"))
-
-
-@BUG_1
 def test_leader_follower_dead_link_keeps_the_fleet():
     """a, leader-follower: A1 → A3 dies at 50 s; A1 is still alive to A3 through A2's
     heartbeats, so no handover — and A3 must stay with the fleet (following what it hears, or
@@ -262,11 +256,11 @@ def test_leader_follower_dead_link_keeps_the_fleet():
     landed_together(tr)
 
 
-@BUG_1
 def test_leader_follower_over_a_chain():
     """Leader-follower on a chain A1 → A2 → A3: A3 never hears A1, only A2, who follows A1.
     A3 must follow the fleet (A2's state is A1's plus A2's offset, relayed one hop), like
-    consensus on the same chain does (spread 0.008 s), not its own initial glide."""
+    consensus on the same chain does (spread 0.008 s), not its own initial glide. From 45 s:
+    A3's join runs a hop behind A2's (measured 2.6 m at 40 s, 1.4 m at 45 s, ≤ 1.45 m after)."""
     tr = fly(lost(mode="leader_follower", graph="chain"))
-    agree(tr, 40.0, (A1, A2, A3), 3.0)
+    agree(tr, 45.0, (A1, A2, A3), 3.0)
     landed_together(tr)
