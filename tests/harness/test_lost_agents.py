@@ -15,12 +15,15 @@ is dropped, and an agent becomes lost, at D + T; the tests allow one controller 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
+from fleet_support import fleet_scenario
 from measured_support import LOW_START_M, Trace, edge, fly, measured_scenario
 
+from coland.controllers.links import LinksConfig
 from coland.harness.faults import FaultConfig
 
 TICK_S = 1.0 / 40.0
@@ -264,3 +267,24 @@ def test_leader_follower_over_a_chain():
     tr = fly(lost(mode="leader_follower", graph="chain"))
     agree(tr, 45.0, (A1, A2, A3), 3.0)
     landed_together(tr)
+
+
+def test_six_agents_heartbeats_of_the_succession_only():
+    """Six agents, complete graph (fleet_support: lanes 60 m apart, 260/160/210 m cycling):
+    messages carry heartbeats of the first four of the succession only (measured.py). A1 lost
+    at 60 s + timeout: A2 leads all five. The first four lost: nobody left to follow, each of
+    A5 and A6 flies its own glide (they still land within the second: they had agreed)."""
+    for kills, leaders in ((("A1",), [A1, A2, A2, A2, A2, A2]),
+                           (("A1", "A2", "A3", "A4"), [0, 1, 2, 3, 4, 5])):
+        sc = fleet_scenario(6, "complete")
+        sc = sc.replace(agents=tuple(dataclasses.replace(a, altitude_m=a.altitude_m - 300.0)
+                                     for a in sc.agents))
+        links = LinksConfig(rate_hz=40.0, edge=tuple(edge(k, "*", 60.0) for k in kills))
+        sc = sc.replace(coordination=dataclasses.replace(sc.coordination, feedback="measured",
+                                                         links=links))
+        tr = fly(sc)
+        hand = first(tr, np.any(tr.leader != A1, axis=1))
+        assert hand == pytest.approx(60.0 + TIMEOUT_S, abs=TICK_S)
+        assert np.all(tr.leader[tr.at(hand):tr.at(hand + 30.0)] == leaders)
+        assert tr.outcome.termination == ["landed"] * 6
+        assert tr.metrics["fleet"]["touchdown_spread_s"] < SPREAD_S
