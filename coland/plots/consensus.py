@@ -28,9 +28,9 @@ the mark may differ from the latch by a logged tick).
 **The legend** gives each follower's RMS error over the whole series and over the
 :data:`FINAL_WINDOW_S` before its flare entry (the final approach, once the initial gaps have
 closed; over what there is if the series is shorter). The y axis is symlog, linear within
-±:data:`LINTHRESH_M` = 0.1 m (the initial gaps of tens of metres and a settled error of
-decimetres are both readable; ``states.png``'s h − h_cons panel is linear to 1 m, but there the
-error is the reference's, which settles exactly).
+±:data:`LINTHRESH_M` = 1 m as the h − h_cons panel of ``states.png``: the initial gaps of
+tens of metres and the metre-sized error in turbulence are both readable (with 0.1 m the
+turbulent error's zero crossings looked like jumps of a decade).
 """
 
 from __future__ import annotations
@@ -51,9 +51,9 @@ MODES = ("consensus", "leader_follower")
 """Coordination modes that have a consensus figure."""
 FINAL_WINDOW_S = 30.0
 """The legend's second RMS: over this long before the follower's flare entry [s]."""
-LINTHRESH_M = 0.1
-"""The y axis is linear within ±this [m], logarithmic beyond (decimetres readable)."""
-_TICKS_M = (0.1, 1.0, 10.0, 100.0, 1000.0)
+LINTHRESH_M = 1.0
+"""The y axis is linear within ±this [m], logarithmic beyond."""
+_TICKS_M = (1.0, 10.0, 100.0, 1000.0)
 
 
 def targets(scenario: Scenario) -> tuple[str, dict[str, float]] | None:
@@ -147,7 +147,7 @@ def draw_consensus(df: pd.DataFrame, scenario: Scenario, title: str = "") -> Fig
     handles.append(Line2D([], [], color="0.3", ls=":", lw=1.0, marker="o", ms=4,
                           mfc="0.6", mec="black", label="flare entry"))
     ax.axhline(0.0, color="0.3", lw=0.6, zorder=1)
-    ax.set_yscale("symlog", linthresh=LINTHRESH_M, linscale=0.6)
+    ax.set_yscale("symlog", linthresh=LINTHRESH_M, linscale=1.0)
     top = max([LINTHRESH_M, *(np.abs(err["error_m"].to_numpy(float)).tolist())])
     ticks = [v for v in _TICKS_M if v <= 1.5 * top]
     ax.set_yticks([-v for v in ticks[::-1]] + [0.0] + ticks,
