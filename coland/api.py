@@ -368,4 +368,5 @@ def write_figures(df: pd.DataFrame, sc: Scenario, folder: Path) -> list[Path]:
     from coland.plots.runfigs import write_run_figures  # matplotlib only when drawing
 
     folder.mkdir(parents=True, exist_ok=True)
-    return write_run_figures(df, sc.obstacle, sc.description or sc.name, folder, dpi=150)
+    return write_run_figures(df, sc.obstacle, sc.description or sc.name, folder, dpi=150,
+                             scenario=sc)

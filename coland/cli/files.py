@@ -107,8 +107,9 @@ def metrics_diff(recorded: dict[str, Any], replayed: dict[str, Any]) -> list[str
 def plot_cmd(run_dir: Path, out: Path | None) -> None:
     """Redraw the figures of RUN_DIR from its telemetry.csv and manifest.json.
 
-    Writes states.png (the paper's Figures 3/5), actuators.png (Figures 4/6) and
-    trajectory.png, and prints their paths.
+    Writes states.png (the paper's Figures 3/5), actuators.png (Figures 4/6),
+    trajectory.png and, for a coordinated run, consensus.png (each follower's altitude
+    against its target), and prints their paths.
     """
     csv, manifest = _run_files(run_dir, allow_csv=False)
     df, sc = _load_run(csv, manifest)

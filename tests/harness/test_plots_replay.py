@@ -147,8 +147,9 @@ def test_plot_command_redraws_into_out(runs, tmp_path):
     out = tmp_path / "figs"
     res = _invoke("plot", runs["scenario2"], "--out", out)
     assert res.exit_code == 0, f"plot exits 0: {res.output}"
-    assert res.stdout.splitlines() == [str(out / f) for f in FIGURES], "prints the three paths"
-    assert all((out / f).stat().st_size > 20_000 for f in FIGURES), "three drawn PNGs"
+    drawn = [*FIGURES, "consensus.png"]  # a coordinated run: its consensus error too
+    assert res.stdout.splitlines() == [str(out / f) for f in drawn], "prints the four paths"
+    assert all((out / f).stat().st_size > 20_000 for f in drawn), "four drawn PNGs"
 
 
 # --- replay ----------------------------------------------------------------------------------

@@ -13,6 +13,7 @@ import pytest
 
 from coland.harness.scenario import Scenario, load_scenario
 from coland.harness.scenario.reference import reference_markdown
+from coland.harness.scenario.schema import toml_key
 
 ROOT = Path(__file__).resolve().parents[2]
 COLAND = Path(sys.executable).with_name("coland")
@@ -45,7 +46,7 @@ def _leaf_fields(cls, seen=()):
 def test_every_field_is_documented_with_its_meaning():
     doc = reference_markdown()
     for f in _leaf_fields(Scenario):
-        assert f"| `{f.name}` |" in doc, f"{f.name} is in the reference"
+        assert f"| `{toml_key(f.name)}` |" in doc, f"{f.name} is in the reference"
         assert f.metadata.get("doc"), f"{f.name} declares its meaning"
 
 

@@ -12,7 +12,7 @@ from typing import Any
 
 from coland.controllers.fuzzy import spec
 from coland.harness.scenario.dispersion_table import Distribution
-from coland.harness.scenario.schema import AgentIC, Scenario
+from coland.harness.scenario.schema import AgentIC, Scenario, toml_key
 
 DISPERSION_NAMES = (
     "`<name>`: a dotted path to a number of the resolved scenario (`atmosphere.wind.speed_mps`, "
@@ -150,7 +150,8 @@ def reference_markdown() -> str:
                     dataclasses.is_dataclass(a) for a in typing.get_args(tp)):
                 continue
             doc = f.metadata.get("doc", "").replace("|", "\\|")
-            lines.append(f"| `{f.name}` | {_type(tp)} | {_unit(f.name)} | {_default(f)} | "
+            key = toml_key(f.name)
+            lines.append(f"| `{key}` | {_type(tp)} | {_unit(f.name)} | {_default(f)} | "
                          f"{_range(f.metadata)} | {doc} |")
         if cls is Distribution:
             lines += ["", DISPERSION_NAMES]
