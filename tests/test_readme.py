@@ -62,6 +62,6 @@ def test_the_quick_readme_commands_run_as_shown(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(3600)  # with the shipped 500-run campaigns: ~8 min each on 2 cores
+@pytest.mark.timeout(5400)  # 500-run campaigns ~8 min each, 300-run ~5 min, on 2 cores
 def test_every_readme_command_that_flies_runs_as_shown(tmp_path):
     _run_all(tmp_path, QUICK + FLYING)
