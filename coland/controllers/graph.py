@@ -47,6 +47,18 @@ modes describe the last tens of metres, where the fleet's timing is decided. Num
 T = 10 s, dt = 1/40 s (the shipped 40 Hz controller): complete/star k = 0.1/s; a 20-agent
 ring 5.0/s (τ₁ = 50; k dt ρ = 0.497, just inside the step cap); a 50-agent ring is capped at
 5.0/s where it would need 31/s (τ = 62 s: no 40 Hz Euler consensus over a 50-ring is fast).
+
+**Large gains need a braking reach.** The linear modes hold once the reference's bounds let go;
+from far away a P-law closing at up to 5.4 m/s (3 m/s climb against the 2.4 m/s glide) needs
+v²/(2a) = 14.6 m to stop at the 1 m/s² acceleration bound, but starts braking at v/k (2.8 m at
+k = 1.9/s): it overshoots by ~12 m, and a directed chain passes the overshoot on, growing, from
+agent to agent. Measured with reference feedback, still air, the fleet of
+``tests/harness/fleet_support.py``, T = 10 s: 20 agents on a chain (k = 1.9) land 55 s apart
+(k = 0.1: 3.8 s, k = 0.38: 0.0 s), 50 on a chain leave 29 agents in the air at 320 s, 50 on a
+ring land 3.6 s apart, 50 geometric 7.3 s; rings and stars of 20 land together (0.0 s).
+Limiting the consensus closing speed to its braking reach √(2 a_b |u_i| / d_i), as eq. 12's
+followers already are, gives 0.0 s (chain 20 and 50), 0.24 s (ring 50) and 1.3 s (geometric
+50) on a patched copy; it is the coordination layer's to add (requested with the fitted gain).
 """
 
 from __future__ import annotations
