@@ -62,6 +62,9 @@ CASES = {
     "sensors": lambda: low_fleet(40.0, log_divisor=2, sensors=SensorsConfig()),
     "turbulence and shear": lambda: low_fleet(
         40.0, atmosphere=load_scenario("scenario1-turbulence").atmosphere),
+    # the reference hears of every agent that ends (agent_ended) over lossy links
+    "measured feedback over links": lambda: low_fleet(
+        40.0, log_divisor=2, coordination=load_scenario("scenario1-links").coordination),
     # tick by tick while the fault waits and while it jams, agent by agent in between
     "fault": lambda: low_fleet(40.0, log_divisor=1, faults=(FaultConfig(
         agent="A3", actuator="elevator", kind="stuck", at_time_s=2.0, angle_deg=-2.0),)),
