@@ -25,6 +25,7 @@ from measured_support import LOW_START_M, Trace, edge, fly, measured_scenario
 
 from coland.controllers.links import LinksConfig
 from coland.harness.faults import FaultConfig
+from coland.harness.scenario import load_scenario
 
 TICK_S = 1.0 / 40.0
 """One controller tick of scenario 1 (120 Hz FDM / rate_divisor 3)."""
@@ -288,3 +289,20 @@ def test_six_agents_heartbeats_of_the_succession_only():
         assert np.all(tr.leader[tr.at(hand):tr.at(hand + 30.0)] == leaders)
         assert tr.outcome.termination == ["landed"] * 6
         assert tr.metrics["fleet"]["touchdown_spread_s"] < SPREAD_S
+
+
+def test_a_lost_leader_in_the_real_world():
+    """d, in scenario1-measured as shipped (its nominal sample: moderate turbulence, a 5 m/s
+    headwind, sensor errors, 10 Hz links with 50 ms + 20 ms jitter and 2 % loss): A1's radio
+    dies at 60 s. The last message was sent at 59.9 s (or a broadcast or two before, if lost):
+    A2 takes over at 59.9 s + 2 s + one tick = 61.925 s at the latest (measured: 61.925 s); A2
+    and A3 land within a second of each other (measured 0.18 s) and the verdict passes."""
+    sc = load_scenario("scenario1-measured")
+    links = dataclasses.replace(sc.coordination.links, edge=(edge("A1", "*", 60.0),))
+    tr = fly(sc.replace(coordination=dataclasses.replace(sc.coordination, links=links)))
+    hand = first(tr, tr.leader[:, A3] != A1)
+    assert 61.925 - 0.2 - 1e-9 <= hand <= 61.925 + 1e-9
+    k = tr.at(hand + 1.0)
+    assert np.all(tr.leader[k:, A2] == A2) and np.all(tr.leader[k:, A3] == A2)
+    landed_together(tr, (A2, A3))
+    assert tr.metrics["fleet"]["verdict"]["passed"], tr.metrics["fleet"]["verdict"]["failures"]
