@@ -20,7 +20,13 @@ J1 + J2 drops by 7 %. Table 2's γ_ref stays asin(ḣ_ref / V) (:mod:`harness.tu
   otherwise keep pushing with the obstacle behind).
 * **Consensus** followers (eq. 11): ṙ_i = v_nom + k Σ_j a_ij (r_j − r_i): the nominal glide sink
   plus the agreement term over the communication graph (a_ij > 0: i hears j; the leader hears
-  nobody). ``v_i`` is that rate.
+  nobody). ``v_i`` is that rate. With a gain fitted to the graph (``consensus_time_s``) the
+  agreement term is held within braking reach of the neighbours' mean, √(2 a_b |u|/Σ_j a_ij)
+  (as leader–follower's below): a fitted gain of a few /s closes at up to 5 m/s, which the 1 m/s²
+  bound cannot stop in the 3 m a P-law brakes from, and a directed chain passes the overshoot on
+  agent after agent (20-agent chain, k = 1.9: spread 55 s without, 0.0 s with; 50-agent chain: 29
+  agents at the time limit without, all landed with). Off at the paper's fixed gain (it flies
+  byte-identically).
 * **Leader–follower** followers (eq. 12): r̈_i = λ1 (r_L − r_i − d_i) + λ2 (v_L − v_i), with the
   paper's d_i = −``offset_m``: an agent's ``offset_m`` is how far above the leader it flies.
   Written as r̈_i = λ2 (v_L + Δv − v_i) with Δv = (λ1/λ2) e, e = r_L + d_i − r_i, it is eq. 12
@@ -262,7 +268,8 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
                 flaring: np.ndarray, X_last: np.ndarray, vlaw: np.ndarray,
                 hcons: np.ndarray) -> None:
     """One step of every agent's reference; fills R. ``p`` = [k, λ1, λ2, k_o, ρ_a, tan γ,
-    V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead];
+    V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead, braked]
+    (braked: a gain fitted to the graph, whose consensus closes within braking reach);
     ``ob`` = [present, x_o, z_o, half length, clearance margin]; ``h0``, ``x0``: each agent's
     initial height and along-track position (the start of its glide profile); ``fl``: each
     agent's flare state (:mod:`coland.controllers.flare`); ``flaring``: scratch, one per
@@ -297,9 +304,15 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
             vi = v[i] + acc * dt
         else:  # consensus: first order on the reference altitude (eq. 11)
             u = 0.0
+            deg = 0.0
             for j in range(n):
                 u += A[i, j] * (r[j] - r[i])
-            vi = -sink_g + k_c * u
+                deg += A[i, j]
+            dv = k_c * u
+            if p[16] > 0.0 and deg > 0.0:  # a fitted gain: close within braking reach
+                reach = math.sqrt(BRAKE_SHARE * 2.0 * max_acc * abs(u) / deg)
+                dv = min(max(dv, -reach), reach)
+            vi = -sink_g + dv
             vi = min(max(vi, v[i] - max_acc * dt), v[i] + max_acc * dt)
         # bounds: vertical speed, and the flare envelope at the aircraft's own wheel height
         past = ob[0] <= 0.0 or X[i, sig.X_] > ob[1] + ob[3]
@@ -382,7 +395,8 @@ class Coordinator:
                                P.obstacle_radius_m, math.tan(math.radians(glide.gamma_deg)),
                                glide.speed_mps, P.max_sink_mps, P.max_climb_mps,
                                P.max_accel_mps2, tau, P.touchdown_sink_mps * tau,
-                               P.gear_height_m, sink_g, P.flare_height_m, P.gamma_lead_s])
+                               P.gear_height_m, sink_g, P.flare_height_m, P.gamma_lead_s,
+                               1.0 if P.consensus_time_s > 0.0 else 0.0])
         self._ob = (np.zeros(5) if obstacle is None
                     else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2],
                                    obstacle[3]]))

@@ -62,7 +62,7 @@ def test_manifest_holds_every_field_of_every_component(first_run):
     m = json.loads((res.run_dir / "manifest.json").read_text(encoding="utf-8"))
     sc = load_scenario("scenario2")
     # None in scenario2: absent from the document
-    optional = {"obstacle", "sensors", "agents.sensor_bias"}
+    optional = {"obstacle", "sensors", "agents.sensor_bias", "coordination.links"}
     assert _paths(m["scenario"]) >= _fields(sc) - optional | {"obstacle.x_m"}, (
         "every field of every component is in the manifest, defaults included")
     assert m["scenario_source"] == "scenario2.v1", "the shipped version it came from"
