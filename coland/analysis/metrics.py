@@ -98,6 +98,7 @@ import numpy as np
 import pandas as pd
 
 from coland.analysis.metric_types import Metrics
+from coland.analysis.separation import separation as _separation
 from coland.analysis.verdict import verdict
 
 LANDED = "landed"
@@ -240,54 +241,6 @@ def _fleet_metrics(
         "J2_total": _total(a["J2"] for a in agents.values()),
         "separation_events": events,
     }
-
-
-def _separation(
-    df: pd.DataFrame, agent_ids: list[str], threshold_m: float | None
-) -> tuple[float | None, list[dict]]:
-    """Minimum pairwise 3-D distance and first-below-threshold events, vectorised over ticks.
-
-    Positions are scattered into a (tick, agent, xyz) array with NaN where an agent has no row,
-    so every pair's distance series is one array operation; NaN distances are ignored.
-    """
-    n_agents = len(agent_ids)
-    if n_agents < 2:
-        return None, []
-    if df.duplicated(["tick", "agent"]).any():
-        first = df.loc[df.duplicated(["tick", "agent"]), ["tick", "agent"]].iloc[0]
-        raise ValueError(
-            f"agent {first['agent']!r} has more than one row at tick {int(first['tick'])}"
-        )
-    ticks, tick_idx = np.unique(df["tick"].to_numpy(), return_inverse=True)
-    agent_idx = pd.Categorical(df["agent"].astype(str), categories=agent_ids).codes
-    time_s = df["time_s"].to_numpy(dtype=np.float64)
-    tick_time = np.full(ticks.size, np.nan)
-    tick_time[tick_idx] = time_s
-    if not np.array_equal(tick_time[tick_idx], time_s, equal_nan=True):
-        raise ValueError("rows of the same tick disagree on time_s")
-    pos = np.full((ticks.size, n_agents, 3), np.nan)
-    pos[tick_idx, agent_idx] = df[["x_m", "y_m", "h_m"]].to_numpy(dtype=np.float64)
-    i, j = np.triu_indices(n_agents, k=1)
-    delta = pos[:, i, :] - pos[:, j, :]  # (tick, pair, xyz)
-    dist = np.sqrt(delta[..., 0] ** 2 + delta[..., 1] ** 2 + delta[..., 2] ** 2)
-    valid = ~np.isnan(dist)
-    min_sep = float(dist[valid].min()) if valid.any() else None
-    if threshold_m is None:
-        return min_sep, []
-    below = valid & (dist < threshold_m)
-    hit = below.any(axis=0)
-    first_tick = below.argmax(axis=0)
-    pairs = np.flatnonzero(hit)
-    order = pairs[np.lexsort((pairs, first_tick[pairs]))]
-    events = [
-        {
-            "agents": [agent_ids[i[p]], agent_ids[j[p]]],
-            "time_s": float(tick_time[first_tick[p]]),
-            "distance_m": float(dist[first_tick[p], p]),
-        }
-        for p in order
-    ]
-    return min_sep, events
 
 
 def _response_and_clearance(
