@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 from fleet_support import fleet_agents, fleet_scenario, positions
 
+from coland.analysis.metrics import compute_metrics
 from coland.api import simulate
 from coland.controllers.graph import adjacency, consensus_time_s, cut_off, fitted_gain
 from coland.harness.faults import FaultConfig
@@ -121,20 +122,55 @@ def test_a_follower_out_of_radio_range_is_a_scenario_error():
         sc.replace(agents=cut)
 
 
-def test_twenty_agents_on_a_ring_land_together_with_the_fitted_gain():
-    """The issue's case: at k = 0.1/s a 20-agent ring lands ~6 s apart (its slowest consensus
-    mode takes 500 s); the gain fitted to a 10 s time constant lands it within 1 s."""
-    sc = fleet_scenario(20, "ring", consensus_time_s=10.0)
+# the gain fitted to a 10 s consensus time, k = max(1/λ_min, ‖L_FF⁻¹1‖∞)/T: a ring's slowest
+# grounded mode has λ_min = 0.0246 (1/λ_min = 40.6), but its middle follower, 10 hops from the
+# leader either way, lags by ‖L_FF⁻¹1‖∞ / k = 50/k, so k = 5.0/s; a directed chain of 19
+# followers lags like an Erlang of order 19 (‖L_FF⁻¹1‖∞ = 19, λ_min = 1), so k = 1.9/s
+FITTED_K = {"ring": 5.0, "chain": 1.9}
+
+
+@pytest.mark.parametrize("graph", FITTED_K)
+def test_the_gain_is_fitted_to_the_graph(graph):
+    sc = fleet_scenario(20, graph, consensus_time_s=10.0)
     A = sc.coordination.adjacency_matrix(sc.agent_ids)
     dt = sc.dt_s * sc.controller.rate_divisor
     k = fitted_gain(A, 0, 10.0, dt, 10.0)
     assert consensus_time_s(A, 0, k) <= 10.0 + 1e-9
     sim = Simulator(sc, record=False)
     sim.reset()
-    assert sim.stack.reference.k_consensus_ps == k == pytest.approx(5.0)
+    assert sim.stack.reference.k_consensus_ps == k == pytest.approx(FITTED_K[graph])
+    assert sim.stack.reference._pvec[16] == 1.0, "a fitted gain closes within braking reach"
+
+
+@pytest.mark.parametrize("graph", [
+    # the issue's case: at k = 0.1/s a 20-agent ring lands ~6 s apart (its slowest consensus
+    # mode takes 500 s); 7 s of flight, in the slow suite to keep this file's default part short
+    pytest.param("ring", marks=pytest.mark.slow),
+    # the worst of the four graphs (every follower a hop further from the leader): at k = 0.1/s
+    # it lands 3.8 s apart; at the fitted 1.9/s without the braking reach of 98bf3af, 55 s
+    "chain",
+])
+def test_twenty_agents_land_together_with_the_fitted_gain(graph):
+    """20 agents in still air, reference feedback, consensus_time_s = 10 s: every agent lands,
+    within 1 s of each other (0.0 s measured on both graphs), with no separation event."""
+    sc = fleet_scenario(20, graph, consensus_time_s=10.0)
     f = simulate(sc)
     fleet = f.metrics["fleet"]
     assert fleet["landed_all"], {a: m["termination"] for a, m in f.metrics["agents"].items()}
     assert fleet["touchdown_spread_s"] <= 1.0
     assert fleet["separation_events"] == []
     assert fleet["min_separation_m"] > sc.limits.separation_threshold_m
+
+
+@pytest.mark.slow
+def test_a_chain_without_the_braking_reach_does_not_land_together():
+    """Why the fitted gain needs the braking reach: the same chain with it switched off (the
+    reference's parameter 16) overshoots at the 1 m/s² bound agent after agent."""
+    sc = fleet_scenario(20, "chain", consensus_time_s=10.0)
+    sim = Simulator(sc)
+    sim.reset()
+    sim.stack.reference._pvec[16] = 0.0
+    while not sim.step().done:
+        pass
+    spread = compute_metrics(sim.telemetry())["fleet"]["touchdown_spread_s"]
+    assert spread is None or spread > 10.0
