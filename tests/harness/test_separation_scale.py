@@ -6,6 +6,7 @@ ticks × pairs (the reference peaked at 542 MiB for 50 agents over 320 s at 20 H
 from __future__ import annotations
 
 import json
+import time
 import tracemalloc
 
 import numpy as np
@@ -170,3 +171,37 @@ def test_memory_stays_bounded_at_fifty_agents():
         tracemalloc.stop()
     assert peak < 32 * 2**20, f"peak {peak / 2**20:.1f} MiB"
     assert 20.0 < min_sep < 60.0 and events == []
+
+
+def _measure(f, df: pd.DataFrame, ids: list[str]) -> tuple[float, int, tuple]:
+    """Best of three wall times [s] and the tracemalloc peak [B] of one more call."""
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        out = f(df, ids, 20.0)
+        times.append(time.perf_counter() - t0)
+    tracemalloc.start()
+    try:
+        f(df, ids, 20.0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    return min(times), peak, out
+
+
+@pytest.mark.slow
+def test_time_and_memory_against_the_reference():
+    """The table in the README's notes: ``pytest tests/harness/test_separation_scale.py -m slow
+    -s``. 320 s at 20 Hz for N = 3, 20, 50; the same result, a fraction of the memory from
+    N = 20 on (ticks × pairs floats against a bounded chunk) and no slower."""
+    print("\nN   ticks  reference [ms / MiB]  chunked [ms / MiB]")
+    for n in (3, 20, 50):
+        df = synthetic(n, 320.0)
+        ids = [f"A{k + 1}" for k in range(n)]
+        t_ref, m_ref, out_ref = _measure(reference_separation, df, ids)
+        t_new, m_new, out_new = _measure(sep.separation, df, ids)
+        assert repr(out_new) == repr(out_ref)
+        print(f"{n:<3d} {df['tick'].nunique():5d}  {1e3 * t_ref:8.1f} / {m_ref / 2**20:6.1f}"
+              f"      {1e3 * t_new:8.1f} / {m_new / 2**20:6.1f}")
+        if n >= 20:
+            assert m_new < m_ref / 4 and t_new < t_ref
