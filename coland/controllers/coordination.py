@@ -172,6 +172,16 @@ class CoordinationConfig:
     speed_max_mps: float = ranged(50.0, 5.0, 200.0,
                                   doc="measured feedback: highest airspeed command [m/s]")
 
+    def along_slot_errors(self, slots: Sequence[float], prefix: str = "agents") -> list[str]:
+        """An along-track slot is flown by measured leader–follower only."""
+        if self.feedback == "measured" and self.mode == "leader_follower":
+            return []
+        for i, s in enumerate(slots):
+            if s != 0.0:
+                return [f"{prefix}[{i}].along_slot_m: has no effect (only leader_follower with "
+                        "feedback = 'measured' flies along-track slots)"]
+        return []
+
     def leader_index(self, agent_ids: Sequence[str]) -> int:
         """Index of the leader among ``agent_ids`` (the first agent when ``leader`` is '')."""
         return list(agent_ids).index(self.leader) if self.leader else 0
@@ -203,6 +213,11 @@ class CoordinationConfig:
                 return [f"{prefix}feedback: 'measured' needs a coordination law (mode is "
                         "'none')"]
             return []
+        if self.feedback == "reference":
+            for name in MEASURED_ONLY:
+                if getattr(self, name) != _DEFAULTS[name]:
+                    return [f"{prefix}{name}: has no effect with feedback = 'reference' (only "
+                            "measured feedback uses it)"]
         if self.feedback == "reference" and self.links is not None:
             return [f"{prefix}links: given, but feedback is 'reference' (links carry the "
                     "measured states: set feedback = 'measured')"]
@@ -243,6 +258,11 @@ class CoordinationConfig:
             return [f"{prefix}graph: not connected: {', '.join(ids[i] for i in lost)} cannot "
                     f"hear the leader {ids[L]} through the graph"]
         return []
+
+
+MEASURED_ONLY = ("timeout_s", "k_along_ps", "speed_min_mps", "speed_max_mps")
+"""Fields only measured feedback flies (set in reference feedback: an error)."""
+_DEFAULTS = {f: getattr(CoordinationConfig(), f) for f in MEASURED_ONLY}
 
 
 @kernel

@@ -227,6 +227,7 @@ class Scenario:
             errors.append(f"coordination.graph: {c.graph!r} has no effect in mode {c.mode!r} "
                           "(only consensus, and leader_follower with feedback = 'measured', "
                           "use the graph)")
+        errors += c.along_slot_errors([a.along_slot_m for a in self.agents])
         if c.links is not None and self.agents:
             errors += c.links.errors(self.agent_ids, "coordination.links.",
                                      self.rate_hz / self.controller.rate_divisor)
