@@ -23,7 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "harness"))
 from measured_support import Trace, edge, fly, measured_scenario  # noqa: E402
 
 from coland.api import simulate  # noqa: E402
-from coland.harness.scenario import load_scenario  # noqa: E402
+from coland.harness.scenario import ScenarioError, load_scenario  # noqa: E402
+from coland.harness.simulator import Simulator  # noqa: E402
 
 SINK_MPS = 46.0 * math.sin(math.radians(3.0))
 """The glide's sink: 46 m/s on a 3° path, 2.41 m/s."""
@@ -82,17 +83,22 @@ def test_consensus_target_is_the_leaders_measured_altitude(consensus):
     assert cons["A1"].isna().all(), "the leader has no consensus target"
 
 
-def test_reference_feedback_ignores_the_measured_fields():
-    """feedback = "reference" with every measured-only field changed flies exactly the shipped
-    scenario 1 (the paper's figures stay reproducible): same telemetry, value for value."""
-    sc = load_scenario("scenario1").replace(duration_s=60.0)
-    odd = dataclasses.replace(sc.coordination, timeout_s=0.5, k_along_ps=0.5,
-                              speed_min_mps=44.0, speed_max_mps=47.0)
-    assert odd != sc.coordination and odd.feedback == "reference"
-    a = simulate(sc).telemetry
-    b = simulate(sc.replace(coordination=odd)).telemetry
-    assert len(a) > 3 * 60 * 20
-    pd.testing.assert_frame_equal(a, b, check_exact=True)
+def test_reference_feedback_is_untouched():
+    """feedback = "reference" (the paper's figures) runs none of it: no measured feedback in
+    the Coordinator, no link columns in the telemetry, no link metrics; and a measured-only
+    field set under it is a one-line error naming the field (the code would ignore it)."""
+    sc = load_scenario("scenario1").replace(duration_s=20.0)
+    sim = Simulator(sc)
+    sim.reset()
+    assert sim.stack.reference._mf is None
+    f = simulate(sc)
+    assert not {"link_age_max_s", "neighbours_heard", "leader_index"} & set(f.telemetry.columns)
+    assert "links" not in f.metrics
+    for field, value in (("timeout_s", 0.5), ("k_along_ps", 0.5), ("speed_min_mps", 44.0)):
+        with pytest.raises(ScenarioError) as err:
+            sc.replace(coordination=dataclasses.replace(sc.coordination, **{field: value}))
+        msg = str(err.value)
+        assert "\n" not in msg and f"coordination.{field}" in msg, msg
 
 
 def test_measured_differs_from_reference():
