@@ -61,7 +61,11 @@ them. Every reading where the paper is silent:
   aircraft cannot also sink at 3 m/s near the idle glide (−3.9°, issue 13's measurements). In
   the first 30-run campaign of ``scenario1-measured`` without it, a follower that fell 180 m
   behind while climbing to the fleet was commanded 50 m/s and never descended (sample 20: two
-  agents at the time limit, 200 m up, pulling the consensus with them).
+  agents at the time limit, 200 m up, pulling the consensus with them). Within the obstacle's
+  repulsion range ahead of it (``obstacle_radius_m``) and until its far edge an agent flies no
+  slower than the glide: a follower 150 m ahead of its leader, slowed to 42 m/s, could not
+  follow the climb and flew into the wall (``scenario2-measured`` sample 277, 300-run campaign:
+  the aircraft 32 m below its reference at the wall).
 * **Whom a follower follows (leader–follower).** The leader when it hears it in time; else
   the neighbour it hears in time that comes first in the succession order (the leader's state
   relayed one hop per agent, with the slot difference d_i − d_j: a platoon along a chain, a
@@ -267,6 +271,8 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
             ex = ex / w if w > 0.0 else 0.0
         if fl[i, FLARING] <= 0.0 and k_x > 0.0:  # along track, out of the flare
             dv = min(max(k_x * ex, v_lo - v_glide), v_hi - v_glide)
+            if ob[0] > 0.0 and ob[1] - rho_a < x_i <= ob[1] + ob[3]:
+                dv = max(dv, 0.0)  # the obstacle's climb ahead: no slower than the glide
             # energy first: no faster while above the reference, no slower while below it
             conflict = (h_i - r[i]) if dv > 0.0 else (r[i] - h_i)
             gate = 1.0 - min(max(conflict - ENERGY_DEADBAND_M, 0.0) / ENERGY_FADE_M, 1.0)
