@@ -25,7 +25,7 @@ from measured_support import LOW_START_M, Trace, edge, fly, measured_scenario
 
 from coland.controllers.links import LinksConfig
 from coland.harness.faults import FaultConfig
-from coland.harness.scenario import load_scenario
+from coland.harness.scenario import ScenarioError, load_scenario
 
 TICK_S = 1.0 / 40.0
 """One controller tick of scenario 1 (120 Hz FDM / rate_divisor 3)."""
@@ -306,3 +306,20 @@ def test_a_lost_leader_in_the_real_world():
     assert np.all(tr.leader[k:, A2] == A2) and np.all(tr.leader[k:, A3] == A2)
     landed_together(tr, (A2, A3))
     assert tr.metrics["fleet"]["verdict"]["passed"], tr.metrics["fleet"]["verdict"]["failures"]
+
+
+TIMEOUT_CHECK = pytest.mark.xfail(strict=True, reason=(
+    "a timeout_s at or below a link's broadcast period is accepted (notes: lost-to-lead item "
+    "2); remove when Scenario/CoordinationConfig.errors rejects it"))
+
+
+@TIMEOUT_CHECK
+def test_a_timeout_shorter_than_the_broadcast_period_is_an_error():
+    """f, impossible values: with 10 Hz links a message arrives every 0.1 s, so a timeout of
+    0.05 s drops every neighbour between two broadcasts (measured: A2 its own leader in 1000
+    of 4001 controller ticks, its glide re-anchored each time). One line naming the field."""
+    sc = measured_scenario(rate_hz=10.0)
+    with pytest.raises(ScenarioError) as err:
+        sc.replace(coordination=dataclasses.replace(sc.coordination, timeout_s=0.05))
+    msg = str(err.value)
+    assert "\n" not in msg and "coordination.timeout_s" in msg, msg
