@@ -308,12 +308,7 @@ def test_a_lost_leader_in_the_real_world():
     assert tr.metrics["fleet"]["verdict"]["passed"], tr.metrics["fleet"]["verdict"]["failures"]
 
 
-TIMEOUT_CHECK = pytest.mark.xfail(strict=True, reason=(
-    "a timeout_s at or below a link's broadcast period is accepted (notes: lost-to-lead item "
-    "2); remove when Scenario/CoordinationConfig.errors rejects it"))
 
-
-@TIMEOUT_CHECK
 def test_a_timeout_shorter_than_the_broadcast_period_is_an_error():
     """f, impossible values: with 10 Hz links a message arrives every 0.1 s, so a timeout of
     0.05 s drops every neighbour between two broadcasts (measured: A2 its own leader in 1000

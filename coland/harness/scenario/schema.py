@@ -229,8 +229,9 @@ class Scenario:
                           "use the graph)")
         errors += c.along_slot_errors([a.along_slot_m for a in self.agents])
         if c.links is not None and self.agents:
-            errors += c.links.errors(self.agent_ids, "coordination.links.",
-                                     self.rate_hz / self.controller.rate_divisor)
+            link_errors = c.links.errors(self.agent_ids, "coordination.links.",
+                                         self.rate_hz / self.controller.rate_divisor)
+            errors += link_errors or _timeout_errors(c, self.agent_ids)
         if c.feedback == "measured" and not (
                 c.speed_min_mps <= self.glide.speed_mps <= c.speed_max_mps):
             errors.append(f"coordination.speed_min_mps: the band {c.speed_min_mps}.."
@@ -283,6 +284,30 @@ def toml_key(field_name: str) -> str:
     if field_name.endswith("_") and keyword.iskeyword(field_name[:-1]):
         return field_name[:-1]
     return field_name
+
+
+def _timeout_errors(c: CoordinationConfig, ids: tuple[str, ...]) -> list[str]:
+    """A timeout no longer than a link's broadcast period plus its delay drops every neighbour
+    between two messages."""
+    assert c.links is not None
+    worst, pair = 0.0, ""
+    for sender in ids:
+        for receiver in ids:
+            if sender == receiver:
+                continue
+            p = c.links.params(sender, receiver)
+            gap = 1.0 / p.rate_hz + p.latency_s + p.jitter_s
+            if gap > worst:
+                worst, pair = gap, f"{sender}->{receiver}"
+            if not c.links.edge:  # every link has the table's values
+                break
+        if not c.links.edge:
+            break
+    if c.timeout_s <= worst:
+        return [f"coordination.timeout_s: {c.timeout_s} s is not longer than a link's broadcast "
+                f"period plus its delay ({worst:.3g} s on {pair}): every neighbour would be "
+                "dropped between two messages"]
+    return []
 
 
 def _to_dict(obj: Any) -> Any:
