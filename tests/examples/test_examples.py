@@ -6,9 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
+@pytest.mark.slow
 def test_lane_spacing_study_runs_and_saves_its_figure(tmp_path):
     res = subprocess.run(
         [sys.executable, str(EXAMPLES / "lane_spacing_study.py"), "--out", str(tmp_path)],

@@ -33,6 +33,7 @@ def _check(m) -> None:
     assert fleet["min_separation_m"] >= 40.0
 
 
+@pytest.mark.slow
 def test_twenty_agents_on_a_ring_land_together():
     """A 20-ring, whose first-order consensus at k = 0.1 /s needs ~400 s (graph.py)."""
     _check(_fly("ring"))

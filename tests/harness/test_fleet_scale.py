@@ -150,6 +150,7 @@ def test_the_gain_is_fitted_to_the_graph(graph):
     # it lands 3.8 s apart; at the fitted 1.9/s without the braking reach of 98bf3af, 55 s
     "chain",
 ])
+@pytest.mark.slow
 def test_twenty_agents_land_together_with_the_fitted_gain(graph):
     """20 agents in still air, reference feedback, consensus_time_s = 10 s: every agent lands,
     within 1 s of each other (0.0 s measured on both graphs), with no separation event."""

@@ -35,6 +35,7 @@ def one_process(tmp_path_factory):
     return optimize([low_scenario()], SETTINGS, out, workers=1, progress=False)
 
 
+@pytest.mark.slow
 def test_dask_local_history_equals_one_process(one_process, low, tmp_path):
     res = optimize([low], SETTINGS, tmp_path / "dask", workers=2, dask="local", progress=False)
     a = hist.read_history(one_process.history)[NO_WALL]
@@ -65,6 +66,7 @@ def _evaluate(problem, X):
     return evaluations(X, problem.evaluate(X, return_as_dictionary=True))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["pool", "dask"])
 def test_a_dead_worker_is_retried_once_then_infeasible(kind, low, dying_executor):
     X = _population()
@@ -82,6 +84,7 @@ def test_a_dead_worker_is_retried_once_then_infeasible(kind, low, dying_executor
     assert np.all(got[2].F == F_FAIL)
 
 
+@pytest.mark.slow
 def test_optimisation_survives_a_dying_worker(one_process, low, tmp_path, dying_executor):
     ex = dying_executor("pool", {0: 1, 3: 2})
     res = optimize([low], Settings(pop_size=4, n_gen=1, seed=5), tmp_path / "o", executor=ex,
@@ -104,6 +107,7 @@ def _gone(pid, timeout_s=30.0):
     return False
 
 
+@pytest.mark.slow
 def test_a_pool_worker_killed_between_batches_is_replaced(low):
     X = _population()
     ref = _evaluate(LandingProblem([low]), X)

@@ -52,6 +52,7 @@ def test_history_floats_are_exact(straight):
         assert any(np.array_equal(F[r], f) for r in rows)
 
 
+@pytest.mark.slow
 def test_resume_two_plus_two_equals_four_straight(straight, low, tmp_path):
     out = tmp_path / "resumed"
     first = optimize([low], Settings(pop_size=4, n_gen=2, seed=11), out, workers=2,
@@ -77,6 +78,7 @@ def test_resume_drops_rows_written_after_the_checkpoint(low, tmp_path):
     assert len(h2) == 8 and h2["eval"].tolist() == list(range(8))
 
 
+@pytest.mark.slow
 def test_resume_drops_a_row_cut_by_a_kill(low, tmp_path):
     """A hard kill while a generation's rows were appended leaves part of a row; the resume
     keeps the checkpoint's count of rows and rewrites the rest exactly."""
@@ -154,6 +156,7 @@ def test_an_optimisation_folder_as_out_points_to_resume(straight, low):
         optimize([low], SETTINGS, straight.out, workers=1, progress=False)
 
 
+@pytest.mark.slow
 def test_a_run_stopped_before_its_first_generation_resumes_as_a_fresh_start(low, tmp_path,
                                                                            monkeypatch):
     """Interrupted during generation 1 (no checkpoint yet): ``resume`` starts it from its seed,
