@@ -140,9 +140,9 @@ def test_good_run_writes_complete_folder_and_summary(tmp_path: Path):
     assert lines[-1].startswith("verdict: FAILED — A1: did not land (time_limit)"), (
         "the verdict, last: a 5 s flight lands nobody")
     files = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
-    assert files == ["figures", "figures/actuators.png", "figures/states.png",
-                     "figures/trajectory.png", "manifest.json", "metrics.json",
-                     "telemetry.csv"], "telemetry, manifest, metrics and the figure"
+    assert files == ["figures", "figures/actuators.png", "figures/consensus.png",
+                     "figures/states.png", "figures/trajectory.png", "manifest.json",
+                     "metrics.json", "telemetry.csv"], "telemetry, manifest, metrics and figures"
     assert not partial_path(out).exists(), "no .partial sibling"
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["scenario"]["duration_s"] == float(SHORT_S), "manifest has the override"
