@@ -52,3 +52,32 @@ def test_a_gain_fitted_for_reference_feedback_is_refused_in_measured_feedback():
     with pytest.raises(ScenarioError, match="coordination.consensus_time_s: fits the gain"):
         sc.replace(coordination=dataclasses.replace(sc.coordination, feedback="measured",
                                                     consensus_time_s=10.0))
+
+
+def test_a_leader_follower_file_may_name_its_graph_only_in_measured_feedback(tmp_path):
+    """In measured feedback the graph carries the links, so a leader-follower file names it;
+    in reference feedback every follower tracks the leader's reference and a graph would be
+    ignored (one line naming the field)."""
+    from coland.harness.scenario import ScenarioError, load_scenario
+
+    text = (load_path("scenario2").read_text(encoding="utf-8")
+            .replace('mode = "leader_follower"', 'mode = "leader_follower"\ngraph = "chain"'))
+    ref = tmp_path / "ref.toml"
+    ref.write_text(text, encoding="utf-8")
+    with pytest.raises(ScenarioError, match="coordination.graph: has no effect"):
+        load_scenario(ref)
+    measured = tmp_path / "measured.toml"
+    measured.write_text(text.replace('graph = "chain"', 'graph = "chain"\nfeedback = "measured"'),
+                        encoding="utf-8")
+    sc = load_scenario(measured)
+    assert sc.coordination.graph == "chain" and sc.coordination.feedback == "measured"
+
+
+def load_path(name: str):
+    """The file of a shipped scenario's latest version."""
+    from pathlib import Path
+
+    import coland.scenarios
+    from coland.harness.scenario.load import resolve_shipped
+
+    return Path(coland.scenarios.__file__).parent / f"{resolve_shipped(name)}.toml"

@@ -163,7 +163,10 @@ def _ignored(data: dict[str, Any]) -> None:
     coord = data.get("coordination")
     if isinstance(coord, dict):
         mode = coord.get("mode", "consensus")
-        for key in _UNUSED_BY_MODE.get(mode, ()):
+        unused = _UNUSED_BY_MODE.get(mode, ())
+        if mode == "leader_follower" and coord.get("feedback") == "measured":
+            unused = ("k_consensus_ps",)  # the graph carries the links (controllers/measured.py)
+        for key in unused:
             if key in coord:
                 raise _BuildError(f"coordination.{key}", f"has no effect in mode {mode!r} "
                                   f"({_WHY_UNUSED[mode]}); remove it")
