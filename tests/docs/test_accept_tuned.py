@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
 
 from coland.controllers.fuzzy import spec
 from coland.records.params import load_params
@@ -25,6 +26,7 @@ def _history(folder: Path, rows: list[tuple[int, list[float], float, float, bool
     pd.DataFrame(recs).to_csv(folder / "history.csv", index=False)
 
 
+@pytest.mark.slow
 def test_the_shipped_tuned_vector_passes_the_gate_and_infeasible_rows_are_not_candidates(
         tmp_path):
     _, prov = load_params("tuned")

@@ -35,6 +35,7 @@ def test_lane_spacing_study_runs_and_saves_its_figure(tmp_path):
 GENTLE_SINK_MPS = 1.0
 
 
+@pytest.mark.slow
 def test_own_controller_lands_every_agent_gently_both_ways():
     res = subprocess.run([sys.executable, str(EXAMPLES / "own_controller.py")],
                          capture_output=True, text=True, timeout=300, check=False)

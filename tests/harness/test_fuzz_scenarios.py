@@ -17,6 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
@@ -156,6 +157,7 @@ def test_mutated_scenario_loads_flies_or_is_one_line_in_process(data: bytes):
         event(_check_outcome(folder, scenario, out, res.exit_code, res.stdout, res.stderr))
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(data=mutants())

@@ -67,6 +67,7 @@ def test_resume_two_plus_two_equals_four_straight(straight, low, tmp_path):
                                   check_exact=True)
 
 
+@pytest.mark.slow
 def test_resume_drops_rows_written_after_the_checkpoint(low, tmp_path):
     out = tmp_path / "killed"
     optimize([low], Settings(pop_size=4, n_gen=1, seed=2), out, workers=1, progress=False)

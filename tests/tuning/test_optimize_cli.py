@@ -101,6 +101,7 @@ def test_bad_dask_exits_2_with_one_line(args, mentions, quick_connect, tmp_path,
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_dask_local_run_equals_one_process(short_file, tmp_path, capsys):
     histories = {}
     for name, extra in (("w1", ["--workers", "1"]), ("dask", ["--dask", "local", "--workers",
@@ -216,6 +217,7 @@ def test_an_interrupted_resume_continues_to_its_new_total(short_file, tmp_path, 
                                   _straight(short_file, tmp_path, capsys, 3), check_exact=True)
 
 
+@pytest.mark.slow
 def test_sigterm_stops_cleanly_and_the_resume_loses_nothing(short_file, tmp_path, capsys):
     """A real SIGTERM to ``coland optimize`` on a 2-process pool, after its first generation:
     exit 143, the resume command on stderr, no worker left behind; resuming one more

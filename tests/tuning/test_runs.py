@@ -190,6 +190,7 @@ def test_interrupt_leaves_no_folder(level_opt, monkeypatch, tmp_path, no_figures
     assert len(calls) == 2
 
 
+@pytest.mark.slow
 def test_writer_pool_writes_the_same_bytes_as_this_process(level_opt, tmp_path):
     """Two spawn processes (figures drawn there) write what this process wrote."""
     sc = level_scenario()
