@@ -75,7 +75,7 @@ from coland.controllers.flare import (
     missed_approach_kernel,
     track_ground_speed,
 )
-from coland.controllers.glide import GlideConfig, own_glide
+from coland.controllers.glide import BRAKE_SHARE, GlideConfig, own_glide
 from coland.controllers.graph import SHAPES, adjacency, cut_off, fitted_gain, geometric_errors
 from coland.controllers.jit import kernel
 from coland.controllers.links import LinksConfig, Network
@@ -101,10 +101,6 @@ its reference (≈2.5 m, README design notes)."""
 FLOOR_CLIMB_SHARE = 0.5
 FLOOR_TAU_S = 2.0
 
-BRAKE_SHARE = 0.5
-"""Share of the acceleration bound a leader–follower reference keeps for braking onto its slot:
-its closing speed is at most √(2 · BRAKE_SHARE · max_accel · |e|) (the other half is left for
-the leader's own manoeuvres)."""
 
 
 MODES = ("none", "consensus", "leader_follower")

@@ -17,6 +17,12 @@ from coland.controllers import signals as sig
 from coland.controllers.config import ranged
 from coland.controllers.jit import kernel
 
+BRAKE_SHARE = 0.5
+"""Share of the acceleration bound a leader–follower reference keeps for braking onto its slot
+(both feedbacks, :mod:`coordination` and :mod:`measured`): its closing speed is at most
+√(2 · BRAKE_SHARE · max_accel · |e|) (the other half is left for the leader's own
+manoeuvres)."""
+
 
 @dataclass(frozen=True)
 class GlideConfig:

@@ -93,7 +93,7 @@ import numpy as np
 
 from coland.controllers import signals as sig
 from coland.controllers.flare import FLARING, GROUND_SPEED
-from coland.controllers.glide import own_glide
+from coland.controllers.glide import BRAKE_SHARE, own_glide
 from coland.controllers.jit import kernel
 from coland.controllers.links import Network
 
@@ -233,7 +233,7 @@ def measured_law(X: np.ndarray, held: np.ndarray, sent: np.ndarray, A: np.ndarra
             e = hcons[i] - r[i]
             if lam2 > 0.0:
                 dv = lam1 / lam2 * e
-                reach = math.sqrt(0.5 * 2.0 * max_acc * abs(e))
+                reach = math.sqrt(BRAKE_SHARE * 2.0 * max_acc * abs(e))
                 acc = lam2 * (held[i, T, M_VREF] + min(max(dv, -reach), reach) - v[i])
             else:
                 acc = lam1 * e + lam2 * (held[i, T, M_VREF] - v[i])
