@@ -290,19 +290,10 @@ def _timeout_errors(c: CoordinationConfig, ids: tuple[str, ...]) -> list[str]:
     """A timeout no longer than a link's broadcast period plus its delay drops every neighbour
     between two messages."""
     assert c.links is not None
-    worst, pair = 0.0, ""
-    for sender in ids:
-        for receiver in ids:
-            if sender == receiver:
-                continue
-            p = c.links.params(sender, receiver)
-            gap = 1.0 / p.rate_hz + p.latency_s + p.jitter_s
-            if gap > worst:
-                worst, pair = gap, f"{sender}->{receiver}"
-            if not c.links.edge:  # every link has the table's values
-                break
-        if not c.links.edge:
-            break
+    links = ([("every link", c.links.default)] if not c.links.edge else
+             [(f"{s}->{r}", c.links.params(s, r)) for s in ids for r in ids if s != r])
+    pair, worst = max(((name, 1.0 / p.rate_hz + p.latency_s + p.jitter_s) for name, p in links),
+                      key=lambda link: link[1])
     if c.timeout_s <= worst:
         return [f"coordination.timeout_s: {c.timeout_s} s is not longer than a link's broadcast "
                 f"period plus its delay ({worst:.3g} s on {pair}): every neighbour would be "
