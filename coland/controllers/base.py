@@ -21,9 +21,11 @@ from coland.controllers.jit import kernel
 SURFACE_LIMIT_RAD = math.radians(20.0)  # elevator and TVC: the paper's Table 2 (±20°)
 #: lower and upper bound of every command column (layout ``signals.CMD``)
 CMD_LOWER = np.array([-SURFACE_LIMIT_RAD, -SURFACE_LIMIT_RAD, 0.0, -SURFACE_LIMIT_RAD,
-                      -SURFACE_LIMIT_RAD])
+                      -SURFACE_LIMIT_RAD, 0.0])
 CMD_UPPER = -CMD_LOWER
 CMD_UPPER[sig.THROTTLE] = 1.0
+CMD_UPPER[sig.SPEEDBRAKE] = 1.0
+assert len(CMD_LOWER) == len(sig.CMD)
 
 
 class Controller(Protocol):

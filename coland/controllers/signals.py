@@ -4,8 +4,10 @@ Everything is batched over agents: a state matrix ``X`` has one row per agent an
 :data:`STATE`; a reference matrix ``R`` the columns of :data:`REF`; a command matrix ``U`` the
 columns of :data:`CMD`. SI units, angles in rad, deflections absolute (trim included).
 Sign conventions: elevator and TVC positive = nose-down moment; aileron positive = roll right;
-throttle 0..1. The reference also carries the equilibrium at the agent's current height (trim
-elevator and trim α from the trim schedule): the paper's control signals are *changes* around it.
+throttle 0..1; speed brake 0..1 (0 stowed, 1 fully out; the last column, written by the energy
+manager :mod:`coland.controllers.energy`, else held at its trim value 0). The reference also
+carries the equilibrium at the agent's current height (trim elevator and trim α from the trim
+schedule): the paper's control signals are *changes* around it.
 """
 
 from __future__ import annotations
@@ -21,5 +23,5 @@ REF = ("h_ref_m", "hdot_ref_mps", "gamma_ref_rad", "speed_ref_mps", "y_ref_m", "
 (H_REF, HDOT_REF, GAMMA_REF, SPEED_REF, Y_REF, PSI_REF, ELEV_TRIM, ALPHA_TRIM,
  H_CONS) = range(len(REF))
 
-CMD = ("elevator_rad", "tvc_rad", "throttle", "aileron_rad", "rudder_rad")
-ELEVATOR, TVC, THROTTLE, AILERON, RUDDER = range(len(CMD))
+CMD = ("elevator_rad", "tvc_rad", "throttle", "aileron_rad", "rudder_rad", "speedbrake")
+ELEVATOR, TVC, THROTTLE, AILERON, RUDDER, SPEEDBRAKE = range(len(CMD))

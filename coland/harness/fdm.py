@@ -86,6 +86,7 @@ _WRITE = (
     ("fcs/throttle-cmd-norm[0]", 1.0),
     ("fcs/aileron-cmd-norm", 1.0 / SURFACE_LIMIT_RAD),
     ("fcs/rudder-cmd-norm", 1.0 / SURFACE_LIMIT_RAD),
+    ("fcs/speedbrake-cmd-norm", 1.0),
 )
 assert len(_WRITE) == len(sig.CMD)
 _GET = jsbsim.FGPropertyNode.get_double_value

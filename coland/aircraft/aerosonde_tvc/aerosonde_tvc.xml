@@ -116,6 +116,7 @@
        Each surface: summer -> scale to radians -> servo (first-order lag, rate limit, clip). -->
   <flight_control name="aerosonde_tvc FCS">
     <property value="0.0">fcs/tvc-cmd-norm</property>
+    <property value="0.0">fcs/speedbrake-cmd-norm</property>
     <property value="0.0">fcs/tvc-trim-cmd-norm</property>
     <property value="0.0">fcs/elevator-trim-rad</property>
     <property value="0.0">fcs/tvc-trim-rad</property>
@@ -191,6 +192,18 @@
         <output>propulsion/engine[0]/pitch-angle-rad</output>
       </actuator>
     </channel>
+    <!-- Speed brake (issue 13): a drag device for the approach. Command 0..1 (0 = stowed),
+         one servo: rate limit 0.6667 /s (full travel in 1.5 s), no lag, clipped to 0..1. Its
+         drag is the DRAG axis's second function below (aero/coef/CDsb per unit deployment);
+         stowed, it adds exactly 0 and the aircraft flies as before. -->
+    <channel name="SpeedBrake">
+      <actuator name="fcs/speedbrake-servo">
+        <input>fcs/speedbrake-cmd-norm</input>
+        <rate_limit> 0.6666666666666666 </rate_limit>
+        <clipto> <min> 0 </min> <max> 1 </max> </clipto>
+        <output>fcs/speedbrake-pos-norm</output>
+      </actuator>
+    </channel>
     <!-- Harness support, computed at the full FDM rate in C++ so Python need not read every tick:
          control effort J1 = integral (de - de_trim)^2 dt and J2 = integral (dT - dT_trim)^2 dt
          [rad^2 s] (trapezoidal, JSBSim integrator), and one "any contact" flag (sum of the
@@ -234,6 +247,8 @@
     <property value="0.04482294">aero/coef/CDalpha</property>
     <property value="0.27614130">aero/coef/CDalpha2</property>
     <property value="0.0">aero/coef/CDq</property>
+    <!-- speed brake: drag coefficient increment at full deployment (coland/aircraft/README.md) -->
+    <property value="0.10">aero/coef/CDsb</property>
     <!-- lift -->
     <property value="0.28">aero/coef/CL0</property>
     <property value="3.45">aero/coef/CLalpha</property>
@@ -283,6 +298,14 @@
             <product> <property>aero/coef/CDalpha2</property> <property>aero/alpha-rad</property> <property>aero/alpha-rad</property> </product>
             <product> <property>aero/coef/CDq</property> <property>aero/ci2vel</property> <property>velocities/q-aero-rad_sec</property> </product>
           </sum>
+        </product>
+      </function>
+      <function name="aero/force/speedbrake_drag_lbs">
+        <description>qS CDsb (speed brake deployment 0..1)</description>
+        <product>
+          <property>aero/qbar-area</property>
+          <property>aero/coef/CDsb</property>
+          <property>fcs/speedbrake-pos-norm</property>
         </product>
       </function>
     </axis>
