@@ -69,16 +69,20 @@ class Fleet:
         seeded with ``agent_seed(scenario.seed, i)`` (:func:`coland.harness.atmosphere.agent_seed`),
         so every agent flies its own turbulence; the wind at the start height goes into the IC.
         The scenario's ``aero_scale`` scales the coefficients (module note; trim stays nominal).
+        The speed brake starts at ``controller.energy``'s initial deployment, and the trim is
+        JSBSim's with the brake there (no start transient).
         """
         trims: list[TrimPoint] = []
         T = np.zeros((len(scenario.agents), len(sig.CMD)))
         air = Atmosphere(scenario.atmosphere)
+        brake = scenario.controller.energy.initial_norm
         for i, (ag, a) in enumerate(zip(self.agents, scenario.agents, strict=True)):
             tp = trim_point(self.aircraft, a.altitude_m, a.speed_mps, a.gamma_deg,
-                            scenario.ground_elevation_m)
+                            scenario.ground_elevation_m, *_brake(brake))
             trims.append(tp)
             T[i, sig.ELEVATOR] = tp.elevator_rad
             T[i, sig.THROTTLE] = tp.throttle
+            T[i, sig.SPEEDBRAKE] = brake
             ic = dict(altitude_m=a.altitude_m, ground_elevation_m=scenario.ground_elevation_m,
                       speed_mps=a.speed_mps, alpha_deg=a.alpha_deg, theta_deg=a.theta_deg,
                       beta_deg=a.beta_deg, phi_deg=a.phi_deg, psi_deg=a.psi_deg,
@@ -98,9 +102,13 @@ def trim_schedule(sc: Scenario) -> TrimSchedule:
     """JSBSim trim at about every 25 m from 2 m up to each agent's IC height (its speed and γ).
 
     The top point is the IC height itself, so at the start the schedule equals the IC trim.
+    Every point is trimmed with the speed brake at its initial deployment (the approach's
+    configuration; the managed brake moves around it, and the trim elevator with the brake out
+    is 0.16° from the stowed one at 510 m, −8.75° against −8.91°).
     Trim points are cached per process: a fleet that flies the same scenario again pays once.
     """
     n = len(sc.agents)
+    brake = sc.controller.energy.initial_norm
     counts = [max(2, math.ceil((a.altitude_m - SCHEDULE_MIN_M) / SCHEDULE_STEP_M) + 1)
               for a in sc.agents]
     kmax = max(counts)
@@ -114,8 +122,14 @@ def trim_schedule(sc: Scenario) -> TrimSchedule:
         for j in range(k):
             h = a.altitude_m if j == k - 1 else lo[i] + step[i] * j
             tp = trim_point(sc.aircraft, float(h), a.speed_mps, a.gamma_deg,
-                            sc.ground_elevation_m)
+                            sc.ground_elevation_m, *_brake(brake))
             de[i, j], al[i, j] = tp.elevator_rad, math.radians(tp.alpha_deg)
         de[i, k:], al[i, k:] = de[i, k - 1], al[i, k - 1]
     return TrimSchedule(lo_m=lo, step_m=step, count=np.array(counts, dtype=np.int64),
                         elevator_rad=de, alpha_rad=al)
+
+
+def _brake(deployment: float) -> tuple[float, ...]:
+    """The trim's speed-brake argument: none when stowed, so a run without the brake asks for
+    (and caches) the very trim points it always did."""
+    return () if deployment == 0.0 else (deployment,)

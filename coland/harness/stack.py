@@ -3,8 +3,10 @@
 The longitudinal controller is chosen by ``controller.longitudinal``: ``fuzzy`` (the paper's
 fuzzy elevator/TVC allocator), ``pid`` (the elevator-only baseline), a user's controller named
 ``"package.module:ClassName"`` (built with ``[controller.custom]`` as keyword arguments), or an
-instance passed from Python. The autothrottle and the lateral hold always fly after it. Each
-component is built from its own config (``from_config``); nothing is copied field by field.
+instance passed from Python. The autothrottle and the lateral hold always fly after it, and
+between them the energy manager (the speed brake) when ``controller.energy.mode`` is not
+``off``. Each component is built from its own config (``from_config``); nothing is copied
+field by field.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 from coland.controllers.autothrottle import Autothrottle
 from coland.controllers.base import Controller
 from coland.controllers.coordination import Coordinator
+from coland.controllers.energy import EnergyManager
 from coland.controllers.lateral import LateralHold
 from coland.controllers.pid import PidLongitudinal
 from coland.controllers.trim_schedule import TrimSchedule
@@ -57,9 +60,11 @@ def build_stack(sc: Scenario, longitudinal: Controller | None = None) -> Stack:
     if longitudinal is None:
         longitudinal = _longitudinal(sc)
     check_controller(longitudinal, "the longitudinal controller")
-    return Stack(reference=build_reference(sc),
-                 controllers=[longitudinal, Autothrottle.from_config(cfg.autothrottle),
-                              LateralHold.from_config(cfg.lateral)])
+    controllers: list[Controller] = [longitudinal, Autothrottle.from_config(cfg.autothrottle)]
+    if cfg.energy.mode != "off":  # the speed brake, on the throttle just computed
+        controllers.append(EnergyManager.from_config(cfg.energy))
+    controllers.append(LateralHold.from_config(cfg.lateral))
+    return Stack(reference=build_reference(sc), controllers=controllers)
 
 
 def _longitudinal(sc: Scenario) -> Controller:

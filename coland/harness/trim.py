@@ -91,8 +91,12 @@ class TrimPoint(NamedTuple):
 
 @functools.lru_cache(maxsize=256)
 def trim_point(aircraft: str, altitude_m: float, speed_mps: float, gamma_deg: float,
-               ground_elevation_m: float = 0.0) -> TrimPoint:
+               ground_elevation_m: float = 0.0, speedbrake: float = 0.0) -> TrimPoint:
     """Trim ``aircraft`` at height ``altitude_m`` above the ground, airspeed and flight-path angle.
+
+    ``speedbrake`` (0..1): the speed brake's deployment held during the trim (its drag then
+    sits in the trimmed throttle, α and elevator). 0 writes nothing: the trim of an aircraft
+    without a brake command, bit for bit.
 
     Raises:
         TrimError: when JSBSim's trimmer does not converge.
@@ -102,6 +106,8 @@ def trim_point(aircraft: str, altitude_m: float, speed_mps: float, gamma_deg: fl
     with _jsbsim_quiet() as log:
         write_ic(fdm, altitude_m=altitude_m, ground_elevation_m=ground_elevation_m,
                  speed_mps=speed_mps, alpha_deg=alpha0, theta_deg=alpha0 + gamma_deg)
+        if speedbrake != 0.0:
+            fdm["fcs/speedbrake-cmd-norm"] = speedbrake
         fdm.run_ic()
         fdm["propulsion/engine[0]/set-running"] = 1
         fdm["fcs/throttle-cmd-norm[0]"] = 0.2

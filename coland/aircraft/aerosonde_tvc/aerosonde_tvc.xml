@@ -116,7 +116,6 @@
        Each surface: summer -> scale to radians -> servo (first-order lag, rate limit, clip). -->
   <flight_control name="aerosonde_tvc FCS">
     <property value="0.0">fcs/tvc-cmd-norm</property>
-    <property value="0.0">fcs/speedbrake-cmd-norm</property>
     <property value="0.0">fcs/tvc-trim-cmd-norm</property>
     <property value="0.0">fcs/elevator-trim-rad</property>
     <property value="0.0">fcs/tvc-trim-rad</property>
@@ -192,7 +191,8 @@
         <output>propulsion/engine[0]/pitch-angle-rad</output>
       </actuator>
     </channel>
-    <!-- Speed brake (issue 13): a drag device for the approach. Command 0..1 (0 = stowed),
+    <!-- Speed brake (issue 13): a drag device for the approach. Command 0..1 (0 = stowed;
+         fcs/speedbrake-cmd-norm and -pos-norm are JSBSim FCS built-ins, so not declared here),
          one servo: rate limit 0.6667 /s (full travel in 1.5 s), no lag, clipped to 0..1. Its
          drag is the DRAG axis's second function below (aero/coef/CDsb per unit deployment);
          stowed, it adds exactly 0 and the aircraft flies as before. -->

@@ -27,6 +27,7 @@ from typing import Any
 from coland.controllers.autothrottle import AutothrottleConfig
 from coland.controllers.config import documented, ranged, required
 from coland.controllers.coordination import CoordinationConfig
+from coland.controllers.energy import EnergyConfig
 from coland.controllers.fuzzy.config import FuzzyConfig
 from coland.controllers.glide import GlideConfig
 from coland.controllers.lateral import LateralConfig
@@ -108,6 +109,8 @@ class ControllerConfig:
     autothrottle: AutothrottleConfig = documented(default_factory=AutothrottleConfig,
                                                   doc="airspeed hold")
     lateral: LateralConfig = documented(default_factory=LateralConfig, doc="lateral hold")
+    energy: EnergyConfig = documented(default_factory=EnergyConfig,
+                                      doc="the speed brake and its energy manager")
     custom: dict[str, Any] = documented(default_factory=dict,
                                         doc="keyword arguments of a user's controller")
 
@@ -125,7 +128,7 @@ class ControllerConfig:
         if self.custom and not self.is_custom:
             return [f"{prefix}custom: given, but longitudinal is {self.longitudinal!r}, not a "
                     "user's controller"]
-        return self.fuzzy.errors(prefix + "fuzzy.")
+        return self.fuzzy.errors(prefix + "fuzzy.") + self.energy.errors(prefix + "energy.")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,162 @@
+"""The energy manager: the speed brake, flown after the autothrottle (issue 13 §1).
+
+Why a brake. At the paper's glide (46 m/s, −3°, 510 m) the airframe needs 9.6 N of thrust
+(throttle 0.06), so the nozzle gives 0.13 N·m per degree against the elevator's 1.13: the thrust
+vector hardly matters. The brake's drag (``aero/coef/CDsb`` = 0.10 at full deployment,
+``coland/aircraft/README.md``) raises the glide thrust to 77.8 N (JSBSim's trim with the brake
+out; throttle 0.486), and the nozzle's moment per degree with it (l·T·π/180 = 1.09 N·m/deg).
+
+Modes (``[controller.energy] mode``):
+
+* ``off`` — no brake (the command stays at 0, no controller in the stack, no column).
+* ``fixed`` — the brake held at ``deploy_norm`` for the whole flight.
+* ``managed`` — starts at ``deploy_norm`` (the nominal deployment b₀). The throttle u the
+  autothrottle has just computed (this controller runs after it, in the same tick) sets a target
+
+      b* = b₀ − (b₀ − b_min) · min((u − u_hi) / (1 − u_hi), 1)   when u > u_hi  (retract)
+      b* = b₀ + (b_max − b₀) · min((u_lo − u) / u_lo, 1)          when u < u_lo  (deploy)
+      b* = b₀                                                     in between
+
+  which the brake follows through a first-order lag (``time_constant_s``) and a rate limit
+  (``rate_per_s``). A static map, not an integrator: the first version integrated the brake
+  while u sat beyond a threshold and held it in between; over scenario 1 it retracted A2's
+  brake to 0.27 in the consensus climb (the throttle lags the drag it removes), the throttle
+  then fell to 0.10, the aircraft gained 3.7 m/s and A2's h row failed (0.61 m). With the map
+  the brake comes back to b₀ by itself once the thrust demand passes, and the loop gain
+  (a full brake is 0.49 of throttle at the glide; 0.49·b₀/(1 − u_hi) ≈ 1.6 at u_hi = 0.7)
+  with the 2 s lag keeps it from ringing. The target is continuous in u and the command
+  slews, so the brake's drag never steps (a step would excite the pitch loop through speed
+  and α). Near full throttle (A2's consensus climb needs 146 N of the 160 N with the brake
+  out) the brake comes in, so thrust keeps a margin; near idle (scenario 2 after the obstacle,
+  when b₀ < b_max) it goes out, so the aircraft does not gain speed and lag its reference.
+* In the flare (height below ``hold_below_m``) the brake holds its command: a retraction there
+  would take drag away as the aircraft flares (float), a deployment would cost speed just when
+  the flare needs it.
+
+The initial deployment (``initial_norm``) is what the harness trims with (throttle, elevator
+and α of the IC and of the trim schedule), so a run with the brake out from the start has no
+transient. The telemetry column ``speedbrake_cmd`` (0..1) is the command in force.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from coland.controllers import signals as sig
+from coland.controllers.config import choice, ranged
+from coland.controllers.jit import kernel
+
+MODES = ("off", "fixed", "managed")
+
+
+@dataclass(frozen=True)
+class EnergyConfig:
+    """The speed brake and its manager (``[controller.energy]``; module
+    :mod:`coland.controllers.energy`)."""
+
+    mode: str = choice("off", MODES, doc="off: no brake; fixed: held at deploy_norm; managed: "
+                                         "deployed near idle, retracted near full throttle")
+    deploy_norm: float = ranged(1.0, 0.0, 1.0, doc="brake deployment at the start (fixed: "
+                                                   "all flight), 0..1 of CDsb [-]")
+    min_norm: float = ranged(0.0, 0.0, 1.0, doc="managed: least deployment [-]")
+    max_norm: float = ranged(1.0, 0.0, 1.0, doc="managed: greatest deployment [-]")
+    retract_throttle: float = ranged(0.7, 0.0, 1.0, lo_open=True, hi_open=True,
+                                     doc="managed: throttle above which the brake retracts "
+                                         "(all the way at full throttle) [-]")
+    deploy_throttle: float = ranged(0.1, 0.0, 1.0, lo_open=True, hi_open=True,
+                                    doc="managed: throttle below which the brake deploys "
+                                        "(to max_norm at idle) [-]")
+    time_constant_s: float = ranged(2.0, 0.0, 60.0, lo_open=True,
+                                    doc="managed: lag of the brake behind its target [s]")
+    rate_per_s: float = ranged(0.25, 0.0, 10.0, lo_open=True,
+                               doc="managed: greatest brake rate [1/s]")
+    hold_below_m: float = ranged(25.0, 0.0, 500.0,
+                                 doc="managed: below this height the brake holds (flare) [m]")
+
+    @property
+    def initial_norm(self) -> float:
+        """The deployment at the start, which the trim is computed with."""
+        return 0.0 if self.mode == "off" else self.deploy_norm
+
+    def errors(self, prefix: str = "controller.energy.") -> list[str]:
+        """What is inconsistent in this config (one line each, naming the field)."""
+        ignored = _MANAGED if self.mode == "fixed" else _MANAGED + ("deploy_norm",)
+        if self.mode != "managed":
+            for name in ignored:
+                if getattr(self, name) != _DEFAULT[name]:
+                    return [f"{prefix}{name}: given, but mode is {self.mode!r} (it is used "
+                            f"only with mode {'managed' if name in _MANAGED else 'fixed'!r}"
+                            f"{'' if name in _MANAGED else ' or managed'})"]
+            return []
+        out = []
+        if self.min_norm > self.max_norm:
+            out.append(f"{prefix}min_norm: {self.min_norm:g} is above max_norm "
+                       f"{self.max_norm:g}")
+        elif not self.min_norm <= self.deploy_norm <= self.max_norm:
+            out.append(f"{prefix}deploy_norm: {self.deploy_norm:g} is outside "
+                       f"[min_norm, max_norm] = [{self.min_norm:g}, {self.max_norm:g}]")
+        if self.deploy_throttle >= self.retract_throttle:
+            out.append(f"{prefix}deploy_throttle: {self.deploy_throttle:g} must be below "
+                       f"retract_throttle {self.retract_throttle:g}")
+        return out
+
+
+_MANAGED = ("min_norm", "max_norm", "retract_throttle", "deploy_throttle", "time_constant_s",
+            "rate_per_s", "hold_below_m")
+_DEFAULT = {f.name: f.default for f in dataclasses.fields(EnergyConfig)}
+
+
+@kernel
+def energy_kernel(X: np.ndarray, U: np.ndarray, b: np.ndarray, b0: float, lo: float, hi: float,
+                  u_lo: float, u_hi: float, tau: float, rate: float, hold_m: float,
+                  dt: float) -> None:
+    """Managed law (module docstring): update every row's brake ``b`` and write it to ``U``."""
+    for i in range(X.shape[0]):
+        u = U[i, sig.THROTTLE]
+        if X[i, sig.H] >= hold_m:
+            target = b0
+            if u > u_hi:
+                target = b0 - (b0 - lo) * min((u - u_hi) / (1.0 - u_hi), 1.0)
+            elif u < u_lo:
+                target = b0 + (hi - b0) * min((u_lo - u) / u_lo, 1.0)
+            step = (target - b[i]) * min(dt / tau, 1.0)
+            b[i] += min(max(step, -rate * dt), rate * dt)
+        U[i, sig.SPEEDBRAKE] = b[i]
+
+
+class EnergyManager:
+    """The speed brake's command, batched over agents (fly it after the autothrottle)."""
+
+    TELEMETRY = ("speedbrake_cmd",)
+
+    @classmethod
+    def from_config(cls, config: EnergyConfig) -> EnergyManager:
+        """The controller that ``config`` describes (mode ``fixed`` or ``managed``)."""
+        if config.mode == "off":
+            raise ValueError("mode 'off' flies no energy manager")
+        return cls(config)
+
+    def __init__(self, config: EnergyConfig) -> None:
+        """A manager flying ``config`` (mode ``fixed`` or ``managed``)."""
+        self.config = config
+        self.reset(np.zeros((0, len(sig.CMD))))
+
+    def reset(self, trim: np.ndarray) -> None:
+        """Start every agent's brake at its trim deployment (the ``speedbrake`` column)."""
+        self._b = np.array(trim[:, sig.SPEEDBRAKE], dtype=float)
+
+    def step(self, X: np.ndarray, R: np.ndarray, U: np.ndarray, dt_s: float) -> None:
+        """Write the speed-brake column of ``U`` (after the autothrottle wrote the throttle)."""
+        c = self.config
+        if c.mode == "fixed":
+            U[:, sig.SPEEDBRAKE] = self._b
+            return
+        energy_kernel(X, U, self._b, c.deploy_norm, c.min_norm, c.max_norm, c.deploy_throttle,
+                      c.retract_throttle, c.time_constant_s, c.rate_per_s, c.hold_below_m, dt_s)
+
+    def telemetry(self) -> np.ndarray:
+        """The brake command in force, one row per agent (column ``speedbrake_cmd``)."""
+        return self._b.reshape(-1, 1).copy()
