@@ -49,6 +49,32 @@ never left, and a landing that can no longer be completed is reported
 target
 of agent i (telemetry ``h_cons_m``) is r_L + offset_i (leader–follower) or r_L (consensus, where
 offsets are not used).
+
+**Jerk limit** (``max_jerk_mps3`` = J > 0; our addition, the paper is silent). Without it the
+reference's acceleration jumps between 0 and ±max_accel in one tick (the laws saturate, then
+meet a bound or their target), and the path lead turns each jump into a step of γ_ref of
+τ · 1 m/s² / 46 m/s = 1.25° (scenario1 at t = 0, 5.5 and 13.5 s: pitch-rate spikes of
+4.5 °/s, n = 0.85). With it every agent's reference keeps its acceleration a as a state and
+each tick (i) takes the acceleration its law asks for: the leader's eq. 12 as before; a
+leader–follower follower closes its velocity gap Δv to v_L + Δv_reach along the jerk curve
+(:func:`coland.controllers.glide.approach_accel`, √(2 · 0.5 J |Δv|)) with the leader's
+reference acceleration fed forward (without it the follower lags its moving target by
+a_L²/J in ḣ and by 6 m in h over scenario2's obstacle: overshoot 8 → 16 %, spread 0.7 → 2 s);
+the consensus first-order law closes on its target rate along the same curve; measured
+feedback's law keeps its own acceleration (``measured.py`` is unchanged); (ii) treats the
+bounds (climb, sink, the flare envelope, the obstacle's floor) as
+velocities approached along the same curve (the flare's ṙ ≤ 0 stays a hard clamp); (iii)
+slews a by at most J·dt; so γ_ref moves by at most (max_accel + τ J)·dt / (V cos γ) per tick.
+The braking reaches (leader–follower's slot, the fitted consensus gain) become the speed
+from which a jerk-limited stop (deceleration BRAKE_SHARE · max_accel reached at 0.5 J) fits
+in the gap (:func:`coland.controllers.glide.brake_reach`). 0 = off: the code of before, byte
+for byte.
+Measured on scenario1 / scenario2 (fuzzy, still air): J = 1 m/s³ takes max |q| 4.56 → 2.77 and
+5.40 → 3.52 °/s, max |n − 1| 0.148 → 0.123 and 0.178 → 0.166, J1 33.07 → 33.05 and
+169.95 → 166.28, J2 4.23 → 4.13 and 21.74 → 20.56, scenario2's spread 0.71 → 0.07 s and its
+Table 2 overshoot 8.2 → 4.2 %, SSE 0.040 → 0.019 (feasible; h_dev, the leader's lag over the
+obstacle, stays 1.80 m). J = 0.5 lowers q further (2.0 and 2.3 °/s) for 1 % more J1 on
+scenario1; J = 1, the acceleration bound reached in 1 s, is the recommended value.
 """
 
 from __future__ import annotations
@@ -75,7 +101,14 @@ from coland.controllers.flare import (
     missed_approach_kernel,
     track_ground_speed,
 )
-from coland.controllers.glide import BRAKE_SHARE, GlideConfig, own_glide
+from coland.controllers.glide import (
+    BRAKE_SHARE,
+    JERK_BRAKE_SHARE,
+    GlideConfig,
+    approach_accel,
+    brake_reach,
+    own_glide,
+)
 from coland.controllers.graph import SHAPES, adjacency, cut_off, fitted_gain, geometric_errors
 from coland.controllers.jit import kernel
 from coland.controllers.links import LinksConfig, Network
@@ -150,6 +183,11 @@ class CoordinationConfig:
                                        doc="sink the flare aims for at touchdown [m/s]")
     gear_height_m: float = ranged(0.32, 0.0, 10.0, doc="CG height above the wheels [m]")
     gamma_lead_s: float = ranged(1.0, 0.0, 10.0, doc="path-reference lead τ [s]")
+    max_jerk_mps3: float = ranged(0.0, 0.0, 1000.0,
+                                  doc="reference vertical jerk bound J: the reference's "
+                                      "acceleration slews at most J·dt per tick, so the path "
+                                      "reference γ_ref is continuous [m/s³] (0 = off: the "
+                                      "acceleration may jump to ±max_accel_mps2 in one tick)")
     feedback: str = choice("reference", FEEDBACKS,
                            doc="what the laws act on: 'reference' (the references agree, the "
                                "paper's figures) or 'measured' (each agent on its measured state "
@@ -282,10 +320,12 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
                 h0: np.ndarray, x0: np.ndarray, dt: float, lo: np.ndarray, step: np.ndarray,
                 count: np.ndarray, elev: np.ndarray, alpha: np.ndarray, fl: np.ndarray,
                 flaring: np.ndarray, X_last: np.ndarray, vlaw: np.ndarray,
-                hcons: np.ndarray) -> None:
+                hcons: np.ndarray, a: np.ndarray) -> None:
     """One step of every agent's reference; fills R. ``p`` = [k, λ1, λ2, k_o, ρ_a, tan γ,
-    V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead, braked]
-    (braked: a gain fitted to the graph, whose consensus closes within braking reach);
+    V_ref, max_sink, max_climb, max_accel, τ, h_c, gear, sink_glide, h_flare, lead, braked,
+    jerk] (braked: a gain fitted to the graph, whose consensus closes within braking reach;
+    jerk: the jerk bound, inf = none); ``a``: every agent's reference acceleration at the last
+    tick (the jerk bound's state);
     ``ob`` = [present, x_o, z_o, half length, clearance margin]; ``h0``, ``x0``: each agent's
     initial height and along-track position (the start of its glide profile); ``fl``: each
     agent's flare state (:mod:`coland.controllers.flare`); ``flaring``: scratch, one per
@@ -296,28 +336,45 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
     k_c, lam1, lam2, k_o, rho_a, tan_g, v_ref = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     max_sink, max_climb, max_acc, tau, h_c, gear, sink_g, h_flare, lead = (
         p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14], p[15])
+    jerk = p[17]
+    jerky = jerk < math.inf and dt > 0.0  # jerk-limited (off at the reset, dt = 0)
+    jb = JERK_BRAKE_SHARE * jerk
     rL, vL = r[leader], v[leader]
     acc_L = own_glide(X, leader, rL, vL, h0[leader], x0[leader], tan_g, k_o, rho_a, ob)
     new_v = np.empty(n)
     measured = vlaw.shape[0] > 0
     for i in range(n):
+        a_law = 0.0  # jerk-limited: the acceleration the law asks for
         if measured:
             vi = vlaw[i]
+            if jerky:
+                a_law = (vi - v[i]) / dt
         elif i == leader or mode == NONE:
             acc = acc_L if i == leader else own_glide(X, i, r[i], v[i], h0[i], x0[i], tan_g,
                                                        k_o, rho_a, ob)
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
+            a_law = acc
         elif mode == LEADER_FOLLOWER:
             e = rL + d[i] - r[i]
             if lam2 > 0.0:  # eq. 12 as λ2 (v_L + Δv − v_i), Δv = (λ1/λ2) e within braking reach
                 dv = lam1 / lam2 * e
-                reach = math.sqrt(BRAKE_SHARE * 2.0 * max_acc * abs(e))
+                if jerky:  # braking onto the slot takes a_b / J longer to begin
+                    reach = brake_reach(e, BRAKE_SHARE * max_acc, jb)
+                else:
+                    reach = math.sqrt(BRAKE_SHARE * 2.0 * max_acc * abs(e))
                 acc = lam2 * (vL + min(max(dv, -reach), reach) - v[i])
+                if jerky:  # the leader's acceleration fed forward, the closing rate approached
+                    gap = vL + min(max(dv, -reach), reach) - v[i]  # along the jerk curve
+                    ap = approach_accel(gap, max_acc, jerk, dt)
+                    if abs(acc) > abs(ap):
+                        acc = ap
+                    acc += a[leader]
             else:
                 acc = lam1 * e + lam2 * (vL - v[i])
             acc = min(max(acc, -max_acc), max_acc)
             vi = v[i] + acc * dt
+            a_law = acc
         else:  # consensus: first order on the reference altitude (eq. 11)
             u = 0.0
             deg = 0.0
@@ -326,9 +383,14 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
                 deg += A[i, j]
             dv = k_c * u
             if p[16] > 0.0 and deg > 0.0:  # a fitted gain: close within braking reach
-                reach = math.sqrt(BRAKE_SHARE * 2.0 * max_acc * abs(u) / deg)
+                if jerky:
+                    reach = brake_reach(u / deg, BRAKE_SHARE * max_acc, jb)
+                else:
+                    reach = math.sqrt(BRAKE_SHARE * 2.0 * max_acc * abs(u) / deg)
                 dv = min(max(dv, -reach), reach)
             vi = -sink_g + dv
+            if jerky:
+                a_law = approach_accel(vi - v[i], max_acc, jerk, dt)
             vi = min(max(vi, v[i] - max_acc * dt), v[i] + max_acc * dt)
         # bounds: vertical speed, and the flare envelope at the aircraft's own wheel height
         past = ob[0] <= 0.0 or X[i, sig.X_] > ob[1] + ob[3]
@@ -336,14 +398,26 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
         track_ground_speed(X, i, fl, dt)
         w = max(X[i, sig.H] - gear, 0.0)
         sink_cap = min(max_sink, (w + h_c) / tau)
-        vi = min(max(vi, -sink_cap), max_climb)
-        if flaring[i]:  # the flare never climbs
-            vi = min(vi, 0.0)
-        else:  # whatever the law and the graph: never below the obstacle's floor
-            vi = max(vi, _floor_rate(X, i, r[i], ob, max_climb))
+        if jerky:  # the bounds as velocities approached along the jerk curve, then the slew
+            v_hi = min(max_climb, 0.0) if flaring[i] else max_climb
+            v_lo = -sink_cap if flaring[i] else max(-sink_cap,
+                                                      _floor_rate(X, i, r[i], ob, max_climb))
+            ai = min(a_law, approach_accel(v_hi - v[i], max_acc, jerk, dt))
+            ai = max(ai, approach_accel(v_lo - v[i], max_acc, jerk, dt))
+            ai = min(max(ai, a[i] - jerk * dt), a[i] + jerk * dt)
+            vi = v[i] + ai * dt
+            if flaring[i]:  # the flare never climbs, whatever the slew
+                vi = min(vi, 0.0)
+        else:
+            vi = min(max(vi, -sink_cap), max_climb)
+            if flaring[i]:  # the flare never climbs
+                vi = min(vi, 0.0)
+            else:  # whatever the law and the graph: never below the obstacle's floor
+                vi = max(vi, _floor_rate(X, i, r[i], ob, max_climb))
         new_v[i] = vi
     for i in range(n):
         acc_i = (new_v[i] - v[i]) / dt if dt > 0.0 else 0.0
+        v_old = v[i]
         v[i] = new_v[i]
         if flaring[i]:  # the flare (:mod:`flare`): from the aircraft, never upward
             frozen = dt > 0.0
@@ -358,6 +432,7 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
             r[i] = 0.0
             if not flaring[i]:
                 v[i] = max(v[i], 0.0)
+        a[i] = (v[i] - v_old) / dt if dt > 0.0 else 0.0
         R[i, sig.H_REF] = r[i]
         R[i, sig.HDOT_REF] = v[i]
         # the path reference leads the reference's vertical speed by the aircraft's path lag
@@ -412,7 +487,8 @@ class Coordinator:
                                glide.speed_mps, P.max_sink_mps, P.max_climb_mps,
                                P.max_accel_mps2, tau, P.touchdown_sink_mps * tau,
                                P.gear_height_m, sink_g, P.flare_height_m, P.gamma_lead_s,
-                               1.0 if P.consensus_time_s > 0.0 else 0.0])
+                               1.0 if P.consensus_time_s > 0.0 else 0.0,
+                               P.max_jerk_mps3 if P.max_jerk_mps3 > 0.0 else math.inf])
         self._ob = (np.zeros(5) if obstacle is None
                     else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2],
                                    obstacle[3]]))
@@ -448,6 +524,7 @@ class Coordinator:
         self._fl[:, X_LAST] = X0[:, sig.X_]  # GROUND_SPEED (from the air speed along the path)
         self._fl[:, GROUND_SPEED] = X0[:, sig.V] * np.cos(X0[:, sig.GAMMA])
         self._flaring = np.zeros(n, dtype=np.bool_)
+        self._acc = np.zeros(n)  # each reference's acceleration at the last tick
         self._X_last = X0.copy()
         self._missed = np.zeros(n, dtype=np.bool_)
         self._t = 0.0
@@ -466,7 +543,7 @@ class Coordinator:
         _coordinate(X, self._R, self._r, self._v, self._A, self._d, self.mode, self.leader,
                     self._pvec, self._ob, self._h0, self._x0, dt, s.lo_m, s.step_m, s.count,
                     s.elevator_rad, s.alpha_rad, self._fl, self._flaring, self._X_last, vlaw,
-                    hcons)
+                    hcons, self._acc)
         self._X_last[:] = X
 
     def agent_ended(self, i: int, reason: str) -> None:

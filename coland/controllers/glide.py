@@ -23,6 +23,36 @@ BRAKE_SHARE = 0.5
 √(2 · BRAKE_SHARE · max_accel · |e|) (the other half is left for the leader's own
 manoeuvres)."""
 
+JERK_BRAKE_SHARE = 0.5
+"""Share of the jerk bound a jerk-limited reference plans with when it closes on a velocity
+(:func:`approach_accel`): it brakes along a = √(2 · JERK_BRAKE_SHARE · J · |Δv|), on which the
+acceleration decays at jerk JERK_BRAKE_SHARE · J, and keeps the rest of the slew for a target
+that moves. A linear law a = λ Δv (leader–follower's λ2) meets that curve at
+Δv = 2 · JERK_BRAKE_SHARE · J / λ², where its own jerk λ² Δv is 2 · JERK_BRAKE_SHARE · J = J:
+at 0.5 the linear law never asks for more than the bound, whatever λ."""
+
+
+@kernel
+def brake_reach(e: float, a_b: float, jerk: float) -> float:
+    """The closing speed from which a reference stops within distance |e| with deceleration
+    ``a_b`` reached at jerk ``jerk`` (inf: at once): the s with s²/(2a_b) + s·a_b/(2J) = |e|
+    (a trapezoid of deceleration: ramp up, hold, ramp down). √(2 a_b |e|) without a jerk bound."""
+    if not jerk < math.inf:
+        return math.sqrt(2.0 * a_b * abs(e))
+    c = a_b * a_b / (2.0 * jerk)
+    return -c + math.sqrt(c * c + 2.0 * a_b * abs(e))
+
+
+@kernel
+def approach_accel(dv: float, max_acc: float, jerk: float, dt: float) -> float:
+    """The acceleration that closes a velocity gap ``dv`` under the acceleration bound and the
+    jerk bound: sign(dv) · min(max_acc, √(2 · JERK_BRAKE_SHARE · J · |dv|), |dv|/dt) (on that
+    curve the acceleration decays to 0 at jerk JERK_BRAKE_SHARE · J as the gap closes)."""
+    m = min(max_acc, math.sqrt(2.0 * JERK_BRAKE_SHARE * jerk * abs(dv)))
+    if dt > 0.0:
+        m = min(m, abs(dv) / dt)
+    return m if dv >= 0.0 else -m
+
 
 @dataclass(frozen=True)
 class GlideConfig:
