@@ -27,6 +27,9 @@ class AgentMetrics(TypedDict):
     rise_time_s: float | None
     steady_state_error: float | None
     min_obstacle_clearance_m: float | None
+    tvc_moment_share: float | None
+    J1_moment: float | None
+    J2_moment: float | None
 
 
 class SeparationEvent(TypedDict):
@@ -57,6 +60,9 @@ class FleetMetrics(TypedDict):
     consensus_error_rms_m: float | None
     min_obstacle_clearance_m: float | None
     obstacle_cleared_all: bool | None
+    tvc_moment_share: float | None
+    J1_moment_total: float | None
+    J2_moment_total: float | None
     verdict: Verdict
 
 

@@ -59,6 +59,12 @@ Per agent (``result["agents"][agent_id]``, agents in order of first appearance):
   defined even when no row falls inside. ``None`` without an obstacle or when the agent never
   reached the wall.
 
+* ``tvc_moment_share`` [-], ``J1_moment``, ``J2_moment`` [N²·m²·s]: the nozzle's share of the
+  incremental pitching moment, ∫|ΔM_T| / (∫|ΔM_T| + ∫|ΔM_e|), and ∫ΔM_e² dt, ∫ΔM_T² dt, from
+  ``elevator_deg``, ``elevator_trim_deg``, ``tvc_deg``, ``thrust_n``, ``speed_mps`` and ``h_m``
+  (exact definitions: :mod:`coland.analysis.moments`); the fleet's ``tvc_moment_share``,
+  ``J1_moment_total``, ``J2_moment_total`` from the sums over agents.
+
 NaN samples are skipped by the max/min statistics; a statistic with no valid sample is ``None``.
 
 Fleet (``result["fleet"]``):
@@ -98,6 +104,7 @@ import numpy as np
 import pandas as pd
 
 from coland.analysis.metric_types import Metrics
+from coland.analysis.moments import moment_metrics
 from coland.analysis.separation import separation as _separation
 from coland.analysis.verdict import verdict
 
@@ -182,6 +189,10 @@ def compute_metrics(
     agents = _agent_metrics(df, agent_ids)
     fleet = _fleet_metrics(df, agent_ids, agents, separation_threshold_m)
     fleet.update(_response_and_clearance(df, agent_ids, agents, obstacle))
+    per_agent, fleet_moments = moment_metrics(df, agent_ids)
+    for agent in agent_ids:
+        agents[agent].update(per_agent[agent])
+    fleet.update(fleet_moments)
     fleet["verdict"] = verdict(agents, fleet, None if obstacle is None
                                else float(obstacle.clearance_margin_m))
     return {"agents": agents, "fleet": fleet}  # type: ignore[return-value, typeddict-item]

@@ -32,6 +32,13 @@ What JSBSim does, per kind (its ``FGActuator`` malfunctions, on ``fcs/elevator-s
   thrust = cos(reverser angle) · thrust, so ``propulsion/engine/reverser-angle-rad`` =
   acos(1 − f) scales the thrust by (1 − f).
 
+**Fault detection** (an FDI with a latency): ``detect_after_s`` (default 0.5 s, a typical
+surface-monitor persistence time; our choice) after a ``stuck``, ``zero`` or ``hardover`` fault
+struck, the simulator calls ``actuator_failed(i, actuator, position_rad)`` on every controller
+that has it, with the surface's position read then (a surface position sensor; for the throttle
+the setting); a loss of effectiveness is not reported. The fuzzy allocator in moment allocation
+then flies pitch on the nozzle alone (``controllers/fuzzy/moment.py``).
+
 The **throttle** has no ``<actuator>`` in ``aerosonde_tvc.xml`` (JSBSim's FCS copies
 ``fcs/throttle-cmd-norm`` to ``fcs/throttle-pos-norm``), so it has no malfunction properties: its
 ``stuck``, ``zero`` and ``hardover`` faults hold the command the harness writes (stuck: the
@@ -54,6 +61,8 @@ from typing import TYPE_CHECKING
 from coland.controllers import signals as sig
 from coland.controllers.config import choice, ranged
 
+DETECTED_KINDS = ("stuck", "zero", "hardover")  # the kinds the fault detection reports
+
 if TYPE_CHECKING:  # the FDM wrapper; imported for types only (this module loads no jsbsim)
     from coland.harness.fdm import Aircraft
 
@@ -69,6 +78,8 @@ _ACT = {"elevator": ("fcs/elevator-servo", sig.ELEVATOR, "fcs/elevator-pos-rad")
         "throttle": (None, sig.THROTTLE, "fcs/throttle-pos-norm[0]")}
 #: actuator → its column of the command matrix (``controllers.signals.CMD``)
 COMMAND_COLUMN = {name: col for name, (_, col, _) in _ACT.items()}
+#: actuator → the FDM property of its position (what the fault detection reports)
+POSITION_PROPERTY = {name: pos for name, (_, _, pos) in _ACT.items()}
 
 
 @dataclass(frozen=True)
@@ -98,6 +109,10 @@ class FaultConfig:
     loss_fraction: float | None = ranged(None, 0.0, 1.0,
                                          doc="loss_of_effectiveness: the fraction of its effect "
                                              "lost (1 = none left)")
+    detect_after_s: float = ranged(0.5, 0.0, 1e5,
+                                   doc="the fault detection's latency: this long after the "
+                                       "strike the controllers are told the actuator is gone "
+                                       "(stuck, zero, hardover; their actuator_failed hook) [s]")
 
     def errors(self, prefix: str, agent_ids: Sequence[str]) -> list[str]:
         """What is inconsistent in this fault (one message naming the field)."""

@@ -16,6 +16,9 @@ One controller period, for all agents together, at t = tick · dt:
    ``missed_approach(Xm)`` (a bool per agent), every active agent it flags ends there with
    ``missed_approach``; if it has ``agent_ended(i, reason)``, it is told of every agent whose
    flight ends (its radio goes silent: :mod:`coland.controllers.links`);
+   with faults, the controllers' optional ``actuator_failed(i, actuator, position_rad)`` is
+   called once per stuck, zeroed or hard-over fault, ``detect_after_s`` after it struck (an FDI
+   with a latency, :mod:`coland.harness.faults`);
 3. the controllers compute the commands ``U`` for all agents at once (batched arrays);
 4. commands are clipped to the actuator limits and written (held until the next controller tick);
 5. a telemetry row per active agent is recorded (every ``log_divisor`` ticks): the state at t,
@@ -46,6 +49,7 @@ from coland.controllers import signals as sig
 from coland.controllers.base import Controller, clip_kernel
 from coland.harness.atmosphere import Atmosphere
 from coland.harness.events import Events
+from coland.harness.faults import DETECTED_KINDS, POSITION_PROPERTY
 from coland.harness.fdm import EXTRA, BatchIO
 from coland.harness.fleet import Fleet, trim_schedule
 from coland.harness.outcome import Outcome, StepResult
@@ -141,6 +145,10 @@ class Simulator:
         self._R = self.stack.reference.reference(self._Xm, 0.0)
         self._missed = getattr(self.stack.reference, "missed_approach", None)
         self._ended = getattr(self.stack.reference, "agent_ended", None)
+        # fault detection (faults.py): faults to report, and the controllers that listen
+        self._fdi = [j for j, f in enumerate(sc.faults) if f.kind in DETECTED_KINDS]
+        self._failed = [h for c in self.stack.controllers
+                        if callable(h := getattr(c, "actuator_failed", None))]
         self._status = [FLYING] * n
         self._end_tick = [sc.n_ticks] * n
         self._lim, self._obst = envelope_arrays(sc)
@@ -300,6 +308,8 @@ class Simulator:
         self._R = R = self.stack.reference.reference(Xm, tick * dt)
         if self._missed is not None and self._missed_approach(Xm, tick):
             return True
+        if self._fdi:
+            self._detect(tick)
         for c in self.stack.controllers:
             c.step(Xm, R, self._U, dt * cdiv)
         clip_kernel(self._U)
@@ -307,6 +317,21 @@ class Simulator:
         for struck in ev.struck:  # commands a fault holds override the controllers'
             struck.hold()
         return False
+
+    def _detect(self, tick: int) -> None:
+        """Fault detection: tell the controllers (``actuator_failed``) of every fault that
+        struck at least its ``detect_after_s`` ago, with its actuator's position now."""
+        sc = self.scenario
+        for j in list(self._fdi):
+            struck = self._ev.fault_ticks[j]
+            f = sc.faults[j]
+            if struck is None or tick < struck + round(f.detect_after_s * sc.rate_hz):
+                continue
+            self._fdi.remove(j)
+            i = sc.agent_ids.index(f.agent)
+            pos = float(self.fleet.agents[i].fdm[POSITION_PROPERTY[f.actuator]])
+            for hook in self._failed:
+                hook(i, f.actuator, pos)
 
     def _tick_major(self, tick: int) -> bool:
         """Steps 5–6 of one FDM tick for every agent (after :meth:`_control` at a controller

@@ -33,6 +33,7 @@ import numpy as np
 from coland.controllers import signals as sig
 from coland.controllers.fuzzy import spec, surface
 from coland.controllers.fuzzy.engine import evaluate
+from coland.controllers.fuzzy.moment import ALLOCATIONS, MomentAllocation
 from coland.controllers.guidance import gamma_command
 from coland.controllers.jit import kernel
 
@@ -81,7 +82,12 @@ class FuzzyAllocator:
     TELEMETRY = FIS_COLUMNS
 
     def __init__(self, params: np.ndarray, k_h_degpm: float, gamma_cmd_limit_deg: float,
-                 backend: str = "fast", k_q_s: float = 0.0) -> None:
+                 backend: str = "fast", k_q_s: float = 0.0, allocation: str = "angle",
+                 moment: MomentAllocation | None = None) -> None:
+        if allocation not in ALLOCATIONS:
+            raise ValueError(f"unknown allocation {allocation!r} (expected one of {ALLOCATIONS})")
+        # allocation = "moment": the FIS outputs mean moments (``moment.py``); None: "angle"
+        self._moment = (moment or MomentAllocation()) if allocation == "moment" else None
         if backend not in BACKENDS:
             raise ValueError(f"unknown fuzzy backend {backend!r} (expected one of {BACKENDS})")
         self.params = spec.check_vector(params)
@@ -114,6 +120,8 @@ class FuzzyAllocator:
         if n != self._n:
             self._sample(n)
         self._trim_t = np.ascontiguousarray(trim[:, sig.TVC])
+        if self._moment is not None:
+            self._moment.reset(n)
         self.B = np.zeros((3, 2 * n))  # input 1, input 2, output; TVC rows then elevator rows
         # (n × 6) views of B: (tvc in1, ele in1, tvc in2, ele in2, tvc out, ele out) → TELEMETRY
         self._view = self.B.reshape(6, n).T
@@ -135,7 +143,17 @@ class FuzzyAllocator:
             n, r = self._n, self._rows_t
             B[2, :n] = self._eval(_rows_of(self._tvc, r), B[0, :n], B[1, :n])
             B[2, n:] = self._eval(_rows_of(self._ele, r), B[0, n:], B[1, n:])
-        _apply(U, B, X, R, self._trim_t, self.k_q)
+        if self._moment is None:
+            _apply(U, B, X, R, self._trim_t, self.k_q)
+        else:
+            self._moment.apply(U, B, X, R, self._trim_t, self.k_q)
+
+    def actuator_failed(self, i: int, actuator: str, position_rad: float) -> None:
+        """The harness's fault detection: agent ``i``'s ``actuator`` is gone, stuck at
+        ``position_rad``. In moment allocation a lost elevator hands the whole pitching moment
+        to the nozzle (``moment.py``); the angle allocation (the paper's) does not reconfigure."""
+        if self._moment is not None and actuator == "elevator":
+            self._moment.elevator_failed(i, position_rad)
 
     def telemetry(self) -> np.ndarray:
         """Last FIS inputs and outputs, (n_agents × 6) in :attr:`TELEMETRY` order."""

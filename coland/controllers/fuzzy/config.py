@@ -19,6 +19,7 @@ import numpy as np
 from coland.controllers.config import choice, documented, ranged
 from coland.controllers.fuzzy import spec
 from coland.controllers.fuzzy.allocator import BACKENDS
+from coland.controllers.fuzzy.moment import ALLOCATIONS, GLIDE_THRUST_N, THRUST_MAX_N
 
 FuzzyParams = dataclasses.make_dataclass(
     "FuzzyParams",
@@ -60,7 +61,9 @@ class FuzzyConfig:
     within 0.01° of ``fast``: ``fuzzy/surface.py``) or ``skfuzzy`` (the reference, ~10⁴× slower).
     ``params_name``: the shipped set the parameters were taken from (``tuned``, ``hand-tuned``)
     or empty when given as values; ``params_sha256``: when not empty, the content hash the
-    parameters must have (``spec.vector_sha256``).
+    parameters must have (``spec.vector_sha256``). ``allocation``: ``angle`` (the paper's)
+    or ``moment`` (the FIS outputs mean pitching moments, ``controllers/fuzzy/moment.py``, with
+    its fields ``tvc_ref_thrust_n``, ``thrust_max_n``, ``tvc_min_ratio``).
     """
 
     k_h_degpm: float = ranged(0.3, 0.0, 10.0, doc="altitude error → γ command [deg/m]")
@@ -72,6 +75,19 @@ class FuzzyConfig:
         default_factory=default_params, doc="the 10 fuzzy-set parameters")
     params_name: str = documented("tuned", doc="shipped set the parameters come from, or ''")
     params_sha256: str = documented("", doc="content hash the parameters must have, or ''")
+    allocation: str = choice("angle", ALLOCATIONS,
+                             doc="angle: the TVC FIS output is a nozzle angle (the paper's); "
+                                 "moment: a pitching moment, δT = M/(l T) (fuzzy/moment.py)")
+    tvc_ref_thrust_n: float = ranged(GLIDE_THRUST_N, 0.0, 1000.0, lo_open=True,
+                                     doc="moment allocation: thrust at which the TVC FIS "
+                                         "output's angle is its moment, M = l T_ref ΔδT [N]")
+    thrust_max_n: float = ranged(THRUST_MAX_N, 0.0, 10000.0, lo_open=True,
+                                 doc="moment allocation: the allocator's engine map, thrust = "
+                                     "throttle × this [N] (aircraft file)")
+    tvc_min_ratio: float = ranged(0.02, 0.0, 1.0,
+                                  doc="moment allocation: below this ratio of the nozzle's to "
+                                      "the elevator's N·m per degree the nozzle holds trim and "
+                                      "the elevator takes its moment [-]")
 
     @property
     def vector(self) -> np.ndarray:
@@ -93,6 +109,11 @@ class FuzzyConfig:
                                                      spec.shipped_vector(self.params_name)):
             out.append(f"{prefix}params: differ from the shipped {self.params_name!r} set that "
                        f"params_name names (set params_name = '' for other values)")
+        if self.allocation == "angle":
+            for name in _MOMENT_FIELDS:
+                if getattr(self, name) != _DEFAULTS[name]:
+                    out.append(f"{prefix}{name}: only allocation = 'moment' uses it "
+                               f"(allocation is 'angle'); remove it")
         if self.params_sha256 and self.params_sha256 != self.sha256:
             what = f"the shipped {self.params_name!r} vector" if self.params_name else \
                 "the parameters"
@@ -104,6 +125,13 @@ class FuzzyConfig:
     def build(self) -> Any:
         """The allocator this config describes."""
         from coland.controllers.fuzzy.allocator import FuzzyAllocator
+        from coland.controllers.fuzzy.moment import MomentAllocation
 
+        moment = MomentAllocation(self.tvc_ref_thrust_n, self.thrust_max_n, self.tvc_min_ratio)
         return FuzzyAllocator(self.vector, self.k_h_degpm, self.gamma_cmd_limit_deg,
-                              self.backend, self.k_q_s)
+                              self.backend, self.k_q_s, allocation=self.allocation,
+                              moment=moment)
+
+
+_MOMENT_FIELDS = ("tvc_ref_thrust_n", "thrust_max_n", "tvc_min_ratio")
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(FuzzyConfig)}

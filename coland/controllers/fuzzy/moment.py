@@ -1,0 +1,131 @@
+"""Allocation by pitching moment: the fuzzy allocator's ``allocation = "moment"`` kernel.
+
+In ``"angle"`` allocation (the paper's) the TVC FIS output ΔδT is a nozzle angle. The nozzle's
+moment is −l T sin δT (aircraft README §4, l = 0.8 m), so the same angle is worth 0.134 N·m/deg
+at glide thrust (9.6 N) and 16× that at 160 N: the FIS output means a different moment at every
+thrust and the nozzle loop gain follows the throttle. Here the FIS output means a **moment**:
+
+* nozzle FIS: M_T = l · T_ref · ΔδT_fis [N·m, positive nose down], T_ref = ``tvc_ref_thrust_n``
+  (default 9.6 N, the 510 m glide trim: at that thrust both allocations give the same angle);
+* nozzle command δT = δT_trim + M_T / (l · T), small-angle (sin δ ≈ δ: 2.1 % at 20°), saturated
+  at the nozzle span ±20° (:data:`SPAN_RAD`, the servo's stop). T = throttle · T_max: the
+  electric engine has no spool (aircraft XML, §3: thrust = throttle · 160 N), so the thrust in
+  force is the throttle command in force. The allocator reads it from the THROTTLE column of
+  ``U`` *before* the autothrottle writes it: the stack steps longitudinal → autothrottle →
+  lateral (``harness/stack.py``), so that column still holds the command the harness wrote at
+  the last controller tick (clipped), which is the throttle the FDM flies now. (A throttle fault
+  overrides the FDM's throttle behind the command matrix; the allocator then reads the
+  controller's command, not the fault's.)
+* **below a thrust threshold** the nozzle is held at trim: when its moment per degree l·T is
+  below ``tvc_min_ratio`` (default 0.02) of the elevator's M_δe = q̄ S c |Cm_δe|, it moves but
+  does almost nothing (robustness.md: 18–25 % of scenario2's J2 accrues below 2 N). 2 % at the
+  510 m glide's q̄ (M_δe = 64.4 N·m/rad) is T < 1.6 N; the whole ±20° of nozzle is then worth
+  < 0.4° of elevator, which is also the largest step the switch puts into the elevator;
+* the moment the nozzle cannot give (below the threshold, or beyond its span) goes to the
+  elevator: Δδe += M_unmet / M_δe. q̄ = ½ ρ V² with ρ from the ISA troposphere at the CG height
+  above the runway (:func:`isa_density`: a sea-level runway; a runway at 500 m would make the
+  elevator 5 % stronger than assumed, well inside the FIS's robustness), V the true airspeed of
+  the snapshot; S, c, Cm_δe from the aircraft file (:data:`S_M2`, :data:`CHORD_M`,
+  :data:`CMDE_PER_RAD`).
+
+**Reconfiguration when the elevator is gone.** The harness's fault detection (FDI with a
+latency, ``faults.detect_after_s``) calls :meth:`MomentAllocation.elevator_failed` with the
+surface's position when it detects a stuck, zeroed or hard-over elevator. From then on the
+nozzle takes the whole pitching moment: both FIS outputs as moments (M_T + M_δe · Δδe_fis), the
+pitch-rate damper as the equivalent moment (M_δe · k_q · q, so the damping is the elevator's
+whatever the thrust, since δT = M / (l T) removes the ~6× loop-gain rise from 10 to 58 N that
+made the wider-span nozzle diverge, robustness.md), less the moment of the jammed surface about
+the trim at the current height, M_δe · (δe_jam − δe_trim(h)). No threshold then (the nozzle is
+all there is); the elevator command is left at the jammed position. The speed brake's energy
+manager must keep thrust up for the nozzle to have the authority (a +20° hard-over needs
+≈ 32 N·m, which the nozzle gives only above ≈ 120 N).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from coland.controllers import signals as sig
+from coland.controllers.jit import kernel
+
+ALLOCATIONS = ("angle", "moment")
+ARM_M = 0.8  # nozzle's moment arm aft of the CG (aircraft XML <location> x = 0.8 m)
+S_M2 = 0.55  # wing area (aircraft XML <wingarea>)
+CHORD_M = 0.18994  # mean chord (aircraft XML <chord>)
+CMDE_PER_RAD = -0.5  # Cm_δe (aircraft XML aero/coef/Cmde, Beard & McLain App. E)
+THRUST_MAX_N = 160.0  # thrust at throttle 1 (aircraft README §3, electric engine, no spool)
+SPAN_RAD = math.radians(20.0)  # nozzle stops (aircraft XML: clipto ±0.349 rad)
+GLIDE_THRUST_N = 9.6  # 510 m glide trim thrust (aircraft README §3: 9.601 N)
+_RHO0, _T0, _LAPSE, _EXP = 1.225, 288.15, 0.0065, 4.255876  # ISA troposphere, g0 M/(R L) − 1
+
+
+@kernel
+def isa_density(h_m: float) -> float:
+    """ISA troposphere density [kg/m³] at geopotential height ``h_m`` (clipped to 0..11 km)."""
+    h = min(max(h_m, 0.0), 11000.0)
+    return _RHO0 * (1.0 - _LAPSE * h / _T0) ** _EXP
+
+
+@kernel
+def elevator_power(h_m: float, v_mps: float) -> float:
+    """The elevator's pitching moment per radian, q̄ S c |Cm_δe| [N·m/rad], ISA at ``h_m``."""
+    return 0.5 * isa_density(h_m) * v_mps * v_mps * S_M2 * CHORD_M * abs(CMDE_PER_RAD)
+
+
+@kernel
+def moment_apply(U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
+                 trim_t: np.ndarray, k_q: float, p: np.ndarray, lost: np.ndarray,
+                 jam: np.ndarray) -> None:
+    """Elevator and nozzle commands from the FIS outputs (B row 2, deg) as moments.
+
+    ``p`` = (T_ref [N], T_max [N], min ratio [-]); ``lost[i]`` 1 once agent i's elevator is
+    known to be gone, ``jam[i]`` its position then [rad]. Writes U's ELEVATOR and TVC."""
+    d = math.pi / 180.0
+    n = U.shape[0]
+    t_ref, t_max, ratio = p[0], p[1], p[2]
+    for i in range(n):
+        m_e = elevator_power(X[i, sig.H], X[i, sig.V])
+        m_t = ARM_M * max(U[i, sig.THROTTLE], 0.0) * t_max  # N·m/rad at the thrust in force
+        moment = ARM_M * t_ref * B[2, i] * d
+        de = B[2, n + i] * d + k_q * X[i, sig.Q]
+        if lost[i] != 0.0:  # the nozzle takes all: FIS, damper, and the jammed surface's offset
+            moment += m_e * (de - (jam[i] - R[i, sig.ELEV_TRIM]))
+            dt = moment / max(m_t, 1e-9)
+            U[i, sig.TVC] = min(max(trim_t[i] + dt, -SPAN_RAD), SPAN_RAD)
+            U[i, sig.ELEVATOR] = jam[i]
+            continue
+        if m_t < ratio * m_e:
+            U[i, sig.TVC] = trim_t[i]
+            unmet = moment
+        else:
+            cmd = min(max(trim_t[i] + moment / m_t, -SPAN_RAD), SPAN_RAD)
+            U[i, sig.TVC] = cmd
+            unmet = moment - m_t * (cmd - trim_t[i])
+        U[i, sig.ELEVATOR] = R[i, sig.ELEV_TRIM] + de + unmet / m_e
+
+
+class MomentAllocation:
+    """What the moment kernel keeps per flight: its parameters and which elevators are gone."""
+
+    def __init__(self, tvc_ref_thrust_n: float = GLIDE_THRUST_N,
+                 thrust_max_n: float = THRUST_MAX_N, tvc_min_ratio: float = 0.02) -> None:
+        self.p = np.array([tvc_ref_thrust_n, thrust_max_n, tvc_min_ratio], dtype=float)
+        self.lost = np.zeros(0)
+        self.jam = np.zeros(0)
+
+    def reset(self, n: int) -> None:
+        """A new flight of ``n`` agents: every elevator works."""
+        self.lost = np.zeros(n)
+        self.jam = np.zeros(n)
+
+    def elevator_failed(self, i: int, position_rad: float) -> None:
+        """Agent ``i``'s elevator is gone, stuck at ``position_rad`` (from then on)."""
+        self.lost[i] = 1.0
+        self.jam[i] = position_rad
+
+    def apply(self, U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
+              trim_t: np.ndarray, k_q: float) -> None:
+        """Write U's elevator and nozzle columns (:func:`moment_apply`)."""
+        moment_apply(U, B, X, R, trim_t, k_q, self.p, self.lost, self.jam)

@@ -1,0 +1,168 @@
+"""Allocation by moment (``controllers/fuzzy/moment.py``): the nozzle command is the FIS moment
+over l·T, saturated, with what the nozzle cannot give moved to the elevator; below the thrust
+threshold the nozzle holds trim; a lost elevator hands the whole moment (the damper's too, less
+the jammed surface's) to the nozzle. Kernel checks on hand-made rows, then flights: an elevator
+stuck at trim at 300 m lands with moment allocation and not with the paper's angle allocation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from coland.controllers import signals as sig
+from coland.controllers.coordination import CoordinationConfig
+from coland.controllers.fuzzy.config import FuzzyConfig
+from coland.controllers.fuzzy.moment import (
+    ARM_M,
+    SPAN_RAD,
+    MomentAllocation,
+    elevator_power,
+    isa_density,
+)
+from coland.harness.faults import FaultConfig
+from coland.harness.scenario import AgentIC, ScenarioError, load_scenario
+
+D = math.pi / 180.0
+K_Q = 0.5
+T_REF = 9.6
+
+
+def _rows(throttle, fis_t_deg, fis_e_deg, q=0.0, h=510.0, v=46.0, n=None):
+    """X, R, U, B for agents with the given throttle settings and FIS outputs."""
+    throttle = np.atleast_1d(np.asarray(throttle, dtype=float))
+    n = len(throttle) if n is None else n
+    X = np.zeros((n, len(sig.STATE)))
+    X[:, sig.H], X[:, sig.V], X[:, sig.Q] = h, v, q
+    R = np.zeros((n, len(sig.REF)))
+    R[:, sig.ELEV_TRIM] = math.radians(-8.9)
+    U = np.zeros((n, len(sig.CMD)))
+    U[:, sig.THROTTLE] = throttle
+    B = np.zeros((3, 2 * n))
+    B[2, :n], B[2, n:] = fis_t_deg, fis_e_deg
+    return X, R, U, B
+
+
+def _alloc(*lost):
+    a = MomentAllocation(T_REF, 160.0, 0.02)
+    a.reset(1 if not lost else len(lost))
+    for i, pos in enumerate(lost):
+        if pos is not None:
+            a.elevator_failed(i, pos)
+    return a
+
+
+def test_isa_and_elevator_power_match_the_aircraft_readme():
+    """Aircraft README §3/§9: ρ(510 m) = 1.1661 kg/m³, 1.125 N·m per degree of elevator."""
+    assert isa_density(510.0) == pytest.approx(1.1661, abs=2e-4)
+    assert elevator_power(510.0, 46.0) * D == pytest.approx(1.125, abs=2e-3)
+
+
+def test_at_the_reference_thrust_moment_gives_the_angle_allocation():
+    """T = T_ref: δT = trim + ΔδT_fis, δe = trim + Δδe_fis + k_q q (the paper's angles)."""
+    X, R, U, B = _rows(T_REF / 160.0, 0.7, -1.3, q=0.02)
+    _alloc().apply(U, B, X, R, np.zeros(1), K_Q)
+    assert U[0, sig.TVC] == pytest.approx(0.7 * D, rel=1e-12)
+    assert U[0, sig.ELEVATOR] == pytest.approx(R[0, sig.ELEV_TRIM] - 1.3 * D + K_Q * 0.02,
+                                               rel=1e-12)
+
+
+@pytest.mark.parametrize("thrust", [19.2, 48.0, 160.0])
+def test_the_nozzle_angle_scales_so_the_moment_stays(thrust):
+    """l·T·Δδ = l·T_ref·ΔδT_fis at any thrust above the threshold (no saturation)."""
+    X, R, U, B = _rows(thrust / 160.0, 2.0, 0.0)
+    trim_t = np.array([0.01])
+    _alloc().apply(U, B, X, R, trim_t, K_Q)
+    moment = ARM_M * thrust * (U[0, sig.TVC] - trim_t[0])
+    assert moment == pytest.approx(ARM_M * T_REF * 2.0 * D, rel=1e-12)
+    assert U[0, sig.ELEVATOR] == pytest.approx(R[0, sig.ELEV_TRIM], abs=1e-15)
+
+
+def test_below_the_threshold_the_elevator_takes_the_nozzle_moment():
+    """l·T < 2 % of M_δe (T < 1.6 N at 510 m, 46 m/s): nozzle at trim, Δδe += M / M_δe."""
+    m_e = elevator_power(510.0, 46.0)
+    t_low = 0.019 * m_e / ARM_M
+    X, R, U, B = _rows(t_low / 160.0, 3.0, 0.5)
+    _alloc().apply(U, B, X, R, np.array([0.002]), K_Q)
+    assert U[0, sig.TVC] == 0.002
+    extra = ARM_M * T_REF * 3.0 * D / m_e
+    assert U[0, sig.ELEVATOR] == pytest.approx(R[0, sig.ELEV_TRIM] + 0.5 * D + extra, rel=1e-12)
+    X, R, U, B = _rows(0.021 * m_e / ARM_M / 160.0, 3.0, 0.5)  # just above: the nozzle moves
+    _alloc().apply(U, B, X, R, np.zeros(1), K_Q)
+    assert U[0, sig.TVC] != 0.0
+
+
+def test_saturation_moves_the_rest_to_the_elevator_and_keeps_the_moment():
+    """A moment beyond the span: nozzle at +20°, nozzle + elevator moments = the asked one."""
+    X, R, U, B = _rows(5.0 / 160.0, 15.0, 0.0)  # 5 N: 15° at 9.6 N ≈ 29° at 5 N
+    _alloc().apply(U, B, X, R, np.zeros(1), K_Q)
+    assert U[0, sig.TVC] == SPAN_RAD
+    m_e = elevator_power(510.0, 46.0)
+    given = ARM_M * 5.0 * SPAN_RAD + m_e * (U[0, sig.ELEVATOR] - R[0, sig.ELEV_TRIM])
+    assert given == pytest.approx(ARM_M * T_REF * 15.0 * D, rel=1e-12)
+
+
+def test_a_lost_elevator_hands_all_the_moment_and_the_damping_to_the_nozzle():
+    """Agent 0 has lost its elevator, stuck 1° above its trim; agent 1 has not."""
+    jam = math.radians(-8.9 + 1.0)
+    X, R, U, B = _rows([80.0 / 160.0, 80.0 / 160.0], [0.5, 0.5], [-1.0, -1.0], q=0.03)
+    a = _alloc(jam, None)
+    a.apply(U, B, X, R, np.zeros(2), K_Q)
+    m_e = elevator_power(510.0, 46.0)
+    want = ARM_M * T_REF * 0.5 * D + m_e * (-1.0 * D + K_Q * 0.03) - m_e * 1.0 * D
+    assert ARM_M * 80.0 * U[0, sig.TVC] == pytest.approx(want, rel=1e-12)
+    assert U[0, sig.ELEVATOR] == jam
+    assert ARM_M * 80.0 * U[1, sig.TVC] == pytest.approx(ARM_M * T_REF * 0.5 * D, rel=1e-12)
+    a.reset(2)
+    assert not a.lost.any(), "a new flight starts with every elevator working"
+
+
+def test_angle_allocation_refuses_the_moment_fields():
+    """A moment field set under allocation = 'angle' would be ignored: one message naming it."""
+    assert FuzzyConfig().errors("controller.fuzzy.") == []
+    assert FuzzyConfig(allocation="moment", tvc_ref_thrust_n=80.0).errors("c.") == []
+    msgs = FuzzyConfig(tvc_min_ratio=0.05).errors("controller.fuzzy.")
+    assert msgs == ["controller.fuzzy.tvc_min_ratio: only allocation = 'moment' uses it "
+                    "(allocation is 'angle'); remove it"]
+
+
+def test_a_bad_allocation_is_one_line(tmp_path):
+    """An unknown allocation: one line naming the file and the field."""
+    path = tmp_path / "s.toml"
+    path.write_text('name = "t"\naircraft = "aerosonde_tvc"\nduration_s = 5.0\n'
+                    '[[agents]]\nid = "A1"\naltitude_m = 300.0\n'
+                    '[controller.fuzzy]\nallocation = "torque"\n', encoding="utf-8")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    msg = str(info.value)
+    assert msg.startswith(f"{path}: controller.fuzzy.allocation: ") and "\n" not in msg, msg
+    assert "torque" in msg
+
+
+def _stuck_flight(allocation: str):
+    from coland import simulate
+
+    sc = load_scenario("scenario1")
+    ctl = sc.controller
+    sc = sc.replace(agents=(AgentIC(id="A1", altitude_m=510.0),),
+                    coordination=CoordinationConfig(mode="none"),
+                    faults=(FaultConfig(agent="A1", actuator="elevator", kind="stuck",
+                                        below_height_m=300.0),),
+                    controller=dataclasses.replace(
+                        ctl, fuzzy=dataclasses.replace(ctl.fuzzy, allocation=allocation)))
+    return simulate(sc)
+
+
+def test_an_elevator_stuck_at_trim_lands_on_the_nozzle_with_moment_allocation():
+    """Stuck where it is (≈ trim) at 300 m, detected 0.5 s later: the nozzle alone flies the
+    rest of the approach (no speed brake, glide thrust ≈ 10 N) and lands below the 1 m/s goal;
+    the paper's angle allocation does not (missed approach at the flare, measured)."""
+    flight = _stuck_flight("moment")
+    a = flight.metrics["agents"]["A1"]
+    assert a["termination"] == "landed"
+    assert a["touchdown_sink_rate_mps"] < 1.0
+    assert a["tvc_moment_share"] > 0.3, "the nozzle did a large part of the work"
+    assert _stuck_flight("angle").metrics["agents"]["A1"]["termination"] != "landed"
