@@ -18,7 +18,7 @@ Modes (``[controller.energy] mode``):
       b* = b₀                                                     in between
 
   which the brake follows through a first-order lag (``time_constant_s``) and a rate limit
-  (``rate_per_s``). A static map, not an integrator: the first version integrated the brake
+  (``rate_ps``). A static map, not an integrator: the first version integrated the brake
   while u sat beyond a threshold and held it in between; over scenario 1 it retracted A2's
   brake to 0.27 in the consensus climb (the throttle lags the drag it removes), the throttle
   then fell to 0.10, the aircraft gained 3.7 m/s and A2's h row failed (0.61 m). With the map
@@ -71,7 +71,7 @@ class EnergyConfig:
                                         "(to max_norm at idle) [-]")
     time_constant_s: float = ranged(2.0, 0.0, 60.0, lo_open=True,
                                     doc="managed: lag of the brake behind its target [s]")
-    rate_per_s: float = ranged(0.25, 0.0, 10.0, lo_open=True,
+    rate_ps: float = ranged(0.25, 0.0, 10.0, lo_open=True,
                                doc="managed: greatest brake rate [1/s]")
     hold_below_m: float = ranged(25.0, 0.0, 500.0,
                                  doc="managed: below this height the brake holds (flare) [m]")
@@ -105,7 +105,7 @@ class EnergyConfig:
 
 
 _MANAGED = ("min_norm", "max_norm", "retract_throttle", "deploy_throttle", "time_constant_s",
-            "rate_per_s", "hold_below_m")
+            "rate_ps", "hold_below_m")
 _DEFAULT = {f.name: f.default for f in dataclasses.fields(EnergyConfig)}
 
 
@@ -155,7 +155,7 @@ class EnergyManager:
             U[:, sig.SPEEDBRAKE] = self._b
             return
         energy_kernel(X, U, self._b, c.deploy_norm, c.min_norm, c.max_norm, c.deploy_throttle,
-                      c.retract_throttle, c.time_constant_s, c.rate_per_s, c.hold_below_m, dt_s)
+                      c.retract_throttle, c.time_constant_s, c.rate_ps, c.hold_below_m, dt_s)
 
     def telemetry(self) -> np.ndarray:
         """The brake command in force, one row per agent (column ``speedbrake_cmd``)."""

@@ -73,10 +73,10 @@ def test_managed_is_smooth_lag_and_rate_limit():
     m = _manager(c, np.array([c.deploy_norm]))
     b = np.array([x[0] for x in _run(m, np.array([1.0]), 10.0)])
     steps = np.abs(np.diff(np.concatenate([[c.deploy_norm], b])))
-    assert steps.max() <= c.rate_per_s * DT + 1e-12  # never faster than the rate limit
+    assert steps.max() <= c.rate_ps * DT + 1e-12  # never faster than the rate limit
     # the first step is the lag's, not a jump: (target − b)·dt/τ
     assert steps[0] == pytest.approx(min(c.deploy_norm * DT / c.time_constant_s,
-                                         c.rate_per_s * DT), rel=1e-9)
+                                         c.rate_ps * DT), rel=1e-9)
     # monotone approach to the target, reached within a few time constants
     assert np.all(np.diff(b) <= 0.0) and b[-1] == pytest.approx(c.min_norm, abs=0.02)
 
@@ -113,15 +113,15 @@ def _with_energy(**energy) -> dict:
 @pytest.mark.parametrize(("energy", "field", "words"), [
     ({"mode": "brake"}, "controller.energy.mode", "must be one of"),
     ({"mode": "managed", "deploy_norm": 1.5}, "controller.energy.deploy_norm", "<= 1"),
-    ({"mode": "managed", "rate_per_s": math.nan}, "controller.energy.rate_per_s", "finite"),
-    ({"mode": "managed", "rate_per_s": 0.0}, "controller.energy.rate_per_s", ""),
+    ({"mode": "managed", "rate_ps": math.nan}, "controller.energy.rate_ps", "finite"),
+    ({"mode": "managed", "rate_ps": 0.0}, "controller.energy.rate_ps", ""),
     ({"mode": "managed", "min_norm": 0.8, "max_norm": 0.5}, "controller.energy.min_norm",
      "above max_norm"),
     ({"mode": "managed", "deploy_norm": 0.2, "min_norm": 0.5},
      "controller.energy.deploy_norm", "outside"),
     ({"mode": "managed", "deploy_throttle": 0.8, "retract_throttle": 0.7},
      "controller.energy.deploy_throttle", "below retract_throttle"),
-    ({"mode": "fixed", "rate_per_s": 0.5}, "controller.energy.rate_per_s", "mode is 'fixed'"),
+    ({"mode": "fixed", "rate_ps": 0.5}, "controller.energy.rate_ps", "mode is 'fixed'"),
     ({"deploy_norm": 0.5}, "controller.energy.deploy_norm", "mode is 'off'"),
     ({"mode": "managed", "brake": 1}, "controller.energy.brake", "unknown key"),
 ])
