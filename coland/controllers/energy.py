@@ -33,6 +33,16 @@ Modes (``[controller.energy] mode``):
   would take drag away as the aircraft flares (float), a deployment would cost speed just when
   the flare needs it.
 
+Measured (shipped fuzzy controller, still air, b₀ = 1; scenario 1 / scenario 2, off → managed):
+all agents land both ways; touchdown spread 0.00 → 0.00 s / 0.71 → 0.72 s; J1 33.1 → 14.3 /
+170.0 → 61.9 deg²·s, J2 4.2 → 2.6 / 21.7 → 12.3 deg²·s; the nozzle's share of the incremental
+pitching moment 8.5–14.1 % → 28.0–33.4 % / 10.9–12.6 % → 31.6–32.8 %; throttle 0.00–0.64 →
+0.48–0.88 / 0.00–0.65 → 0.38–0.88 (never saturated; the fixed brake saturates 1.4 s / 2.4–6.6 s);
+scenario 2's time at idle after the obstacle 20.5 s → 0 s, and its Table 2 h row (max |h − h_ref|
+in regulation, limit 0.5 m) 1.86 → 0.41 m (fixed brake: 1.29 m, set in A2's saturated climb).
+The flare hold changes nothing in still air (the throttle stays in the band below 25 m: 0.48–0.68,
+the brake at b₀); it is there so a gust's throttle swing in the flare does not move the drag.
+
 The initial deployment (``initial_norm``) is what the harness trims with (throttle, elevator
 and α of the IC and of the trim schedule), so a run with the brake out from the start has no
 transient. The telemetry column ``speedbrake_cmd`` (0..1) is the command in force.
