@@ -1,0 +1,101 @@
+"""scenario3 (issue 13 §2): the paper's scenario 1 with A3's elevator jammed at trim at 300 m.
+
+The allocator works in pitching moment and flies pitch on the nozzle once the fault is
+detected, the managed speed brake gives the nozzle glide thrust (≈ 80 N, the nozzle then about as
+strong per degree as the elevator), and the jammed agent lands with the others. Without moment
+allocation (the paper's angle allocation, brake off: the configuration before issue 13) the
+jammed agent does not land. The hard-over variant (the same file, kind = "hardover") is the goal
+the allocation does not reach yet (strict xfail: it fails loudly once it does).
+
+Numbers: the touchdown sink goal (≤ 1 m/s) is the issue's; 1 s of spread is 46 m along track,
+the order of the spread of the unfaulted shipped scenarios' worst campaign p50; "at trim": the
+jam's angle is within 0.1° of the trim elevator at the strike height (the trim changes by
+0.26° over the whole descent).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from coland.api import simulate
+from coland.harness.scenario import load_scenario
+
+JAM_HEIGHT_M = 300.0
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("scenario3")
+
+
+@pytest.fixture(scope="module")
+def flight(shipped_flights):
+    return shipped_flights["scenario3"]
+
+
+def test_the_file_flies_the_issue_13_features(scenario):
+    assert scenario.name == "scenario3"
+    assert scenario.controller.fuzzy.allocation == "moment"
+    assert scenario.controller.energy.mode == "managed"
+    assert scenario.coordination.mode == "consensus"
+    assert scenario.coordination.max_jerk_mps3 > 0.0
+    (fault,) = scenario.faults
+    assert (fault.agent, fault.actuator, fault.kind) == ("A3", "elevator", "stuck")
+    assert fault.angle_deg is None and fault.below_height_m == JAM_HEIGHT_M
+
+
+def test_the_elevator_jams_at_trim_at_the_given_height(flight):
+    df = flight.telemetry
+    a3 = df[df.agent == "A3"]
+    (tick,) = flight.outcome.fault_ticks
+    assert tick is not None, "the fault struck"
+    after = a3[a3.tick > tick + 120]  # a second after the strike: the servo has stopped
+    assert len(after) > 100
+    jam = after.elevator_deg.iloc[0]
+    assert np.abs(after.elevator_deg - jam).max() < 1e-3, "the elevator stays where it jammed"
+    at = a3.iloc[(a3.tick - tick).abs().argmin()]
+    assert JAM_HEIGHT_M - 1.0 < at.h_m <= JAM_HEIGHT_M + 0.5, f"struck at {at.h_m:.1f} m"
+    assert abs(jam - at.elevator_trim_deg) < 0.1, "jammed at trim"
+
+
+def test_the_jammed_agent_lands_with_the_others(flight):
+    fleet = flight.metrics["fleet"]
+    agents = flight.metrics["agents"]
+    assert fleet["landed_all"], {a: m["termination"] for a, m in agents.items()}
+    assert agents["A3"]["touchdown_sink_rate_mps"] <= 1.0
+    assert fleet["touchdown_spread_s"] <= 1.0, fleet["touchdown_spread_s"]
+    assert fleet["verdict"]["passed"], fleet["verdict"]
+    # the nozzle flies A3's pitch after the jam: it moves, the others' hardly
+    df = flight.telemetry
+    late = df[df.time_s > 120.0]
+    tvc = late.groupby("agent").tvc_deg.apply(lambda s: s.abs().max())
+    assert tvc["A3"] > 0.1 and tvc["A3"] > 2.0 * tvc["A1"], dict(tvc)
+
+
+@pytest.mark.slow
+def test_without_moment_allocation_and_brake_the_jammed_agent_does_not_land(scenario):
+    # the configuration before issue 13: angle allocation, no speed brake (measured: A3 climbs
+    # away and is 620 m up at the time limit)
+    c = scenario.controller
+    old = scenario.replace(controller=dataclasses.replace(
+        c, fuzzy=dataclasses.replace(c.fuzzy, allocation="angle"),
+        energy=dataclasses.replace(c.energy, mode="off")))
+    m = simulate(old).metrics
+    assert m["agents"]["A3"]["termination"] != "landed"
+    assert m["agents"]["A1"]["termination"] == "landed"
+
+
+@pytest.mark.xfail(strict=True, reason="hard-over elevator: A3 diverges in alpha 0.5 s after "
+                   "the strike, before the fault is detected; the nozzle needs the stuck "
+                   "elevator's moment fed forward and its own pitch-rate damping (lead report)")
+@pytest.mark.parametrize("direction", ["command"])
+def test_hardover_variant_lands(scenario, direction):
+    (fault,) = scenario.faults
+    sc = scenario.replace(faults=(dataclasses.replace(fault, kind="hardover",
+                                                      direction=direction),))
+    m = simulate(sc).metrics
+    assert m["fleet"]["landed_all"], {a: v["termination"] for a, v in m["agents"].items()}
+    assert m["agents"]["A3"]["touchdown_sink_rate_mps"] <= 1.0
