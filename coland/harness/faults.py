@@ -32,8 +32,12 @@ What JSBSim does, per kind (its ``FGActuator`` malfunctions, on ``fcs/elevator-s
   thrust = cos(reverser angle) · thrust, so ``propulsion/engine/reverser-angle-rad`` =
   acos(1 − f) scales the thrust by (1 − f).
 
-**Fault detection** (an FDI with a latency): ``detect_after_s`` (default 0.5 s, a typical
-surface-monitor persistence time; our choice) after a ``stuck``, ``zero`` or ``hardover`` fault
+**Fault detection** (an FDI with a latency): ``detect_after_s`` (default 0.1 s; our choice,
+from a measurement: a +-20 deg hard-over moves the elevator 29 deg in 0.25 s, and with moment
+allocation and the speed brake out a nose-up hard-over at 300 m is caught with α within 2.3 deg
+of trim at 0.1 s, 5.6 deg at 0.2 s, and diverges in α before a 0.5 s detection; a surface
+monitor comparing command and position can be this fast) after a ``stuck``, ``zero`` or
+``hardover`` fault
 struck, the simulator calls ``actuator_failed(i, actuator, position_rad)`` on every controller
 that has it, with the surface's position read then (a surface position sensor; for the throttle
 the setting); a loss of effectiveness is not reported. The fuzzy allocator in moment allocation
@@ -109,7 +113,7 @@ class FaultConfig:
     loss_fraction: float | None = ranged(None, 0.0, 1.0,
                                          doc="loss_of_effectiveness: the fraction of its effect "
                                              "lost (1 = none left)")
-    detect_after_s: float = ranged(0.5, 0.0, 1e5,
+    detect_after_s: float = ranged(0.1, 0.0, 1e5,
                                    doc="the fault detection's latency: this long after the "
                                        "strike the controllers are told the actuator is gone "
                                        "(stuck, zero, hardover; their actuator_failed hook) [s]")

@@ -166,3 +166,60 @@ def test_an_elevator_stuck_at_trim_lands_on_the_nozzle_with_moment_allocation():
     assert a["touchdown_sink_rate_mps"] < 1.0
     assert a["tvc_moment_share"] > 0.3, "the nozzle did a large part of the work"
     assert _stuck_flight("angle").metrics["agents"]["A1"]["termination"] != "landed"
+
+
+class _Spy:
+    """The scenario's allocator, recording the fault detection's calls (tick, agent, what)."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.calls, self.ticks = inner, [], 0
+        self.TELEMETRY = inner.TELEMETRY
+
+    def reset(self, trim) -> None:
+        self.inner.reset(trim)
+
+    def step(self, X, R, U, dt_s) -> None:
+        self.inner.step(X, R, U, dt_s)
+        self.ticks += 1
+
+    def telemetry(self):
+        return self.inner.telemetry()
+
+    def actuator_failed(self, i, actuator, position_rad) -> None:
+        self.calls.append((self.ticks, i, actuator, position_rad))
+        self.inner.actuator_failed(i, actuator, position_rad)
+
+
+@pytest.mark.parametrize("detect_s", [0.0, 0.1, 0.3])
+def test_fault_detection_reports_once_after_its_latency_with_the_position(detect_s):
+    """A hard-over at 3 s (tick 360) is reported once, at the first controller tick (40 Hz)
+    after the strike and at least detect_after_s later, before that tick's step, with the
+    elevator's position then; a loss of effectiveness is not reported."""
+    from coland.harness.simulator import Simulator
+
+    sc = load_scenario("scenario1")
+    sc = sc.replace(agents=(AgentIC(id="A1", altitude_m=200.0),), duration_s=4.0,
+                    coordination=CoordinationConfig(mode="none"),
+                    faults=(FaultConfig(agent="A1", actuator="elevator", kind="hardover",
+                                        at_time_s=3.0, direction="negative",
+                                        detect_after_s=detect_s),
+                            FaultConfig(agent="A1", actuator="tvc",
+                                        kind="loss_of_effectiveness", at_time_s=1.0,
+                                        loss_fraction=0.5)))
+    spy = _Spy(sc.controller.fuzzy.build())
+    sim = Simulator(sc, longitudinal=spy)
+    sim.run()
+    tel = sim.telemetry().set_index("tick")
+    assert len(spy.calls) == 1
+    steps_before, i, actuator, pos = spy.calls[0]
+    detect_tick = 360 + round(detect_s * 120)
+    # the fault strikes in tick 360's FDM step, after that tick's controllers: 363 at the earliest
+    first_control_tick = max(-(-detect_tick // 3) * 3, 363)
+    assert (i, actuator) == (0, "elevator")
+    assert steps_before == first_control_tick // 3  # controller steps 0 .. that tick − 1
+    if detect_s >= 0.3:  # the servo has reached its stop (11° at 120°/s, lag 1/30 s)
+        assert pos == pytest.approx(math.radians(-20.0), abs=1e-3)
+    else:
+        assert math.radians(-20.0) < pos < math.radians(20.0)
+    row = tel.loc[first_control_tick - first_control_tick % 6]
+    assert row["elevator_deg"] >= math.degrees(pos) - 1e-9, "the position then, not later"

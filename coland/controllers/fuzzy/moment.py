@@ -29,7 +29,7 @@ thrust and the nozzle loop gain follows the throttle. Here the FIS output means 
   :data:`CMDE_PER_RAD`).
 
 **Reconfiguration when the elevator is gone.** The harness's fault detection (FDI with a
-latency, ``faults.detect_after_s``) calls :meth:`MomentAllocation.elevator_failed` with the
+latency, ``faults.detect_after_s``, 0.1 s) calls :meth:`MomentAllocation.elevator_failed` with the
 surface's position when it detects a stuck, zeroed or hard-over elevator. From then on the
 nozzle takes the whole pitching moment: both FIS outputs as moments (M_T + M_δe · Δδe_fis), the
 pitch-rate damper as the equivalent moment (M_δe · k_q · q, so the damping is the elevator's
