@@ -432,7 +432,10 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
             r[i] = 0.0
             if not flaring[i]:
                 v[i] = max(v[i], 0.0)
-        a[i] = (v[i] - v_old) / dt if dt > 0.0 else 0.0
+        # the jerk bound's state: the acceleration flown, within the bound (the ground's and the
+        # flare's hard clamps may stop v in one tick; an unbounded state would then be slewed
+        # back from there: an ended agent's reference on the ground climbed away at 500 m/s)
+        a[i] = min(max((v[i] - v_old) / dt, -max_acc), max_acc) if dt > 0.0 else 0.0
         R[i, sig.H_REF] = r[i]
         R[i, sig.HDOT_REF] = v[i]
         # the path reference leads the reference's vertical speed by the aircraft's path lag

@@ -43,8 +43,11 @@ def schedule(n: int) -> TrimSchedule:
 
 
 def fly(jerk: float, mode: str = "consensus", obstacle=None, seconds: float = 80.0,
-        until_ground: bool = False) -> dict[str, np.ndarray]:
-    """Kinematic agents on their own reference; per tick the reference matrix and x."""
+        until_ground: bool = False, freeze: tuple[int, float] | None = None,
+        ) -> dict[str, np.ndarray]:
+    """Kinematic agents on their own reference; per tick the reference matrix and x.
+    ``freeze`` = (agent, time): that agent's row stops changing then (it has ended: the
+    harness no longer reads it) and counts as on the ground for ``until_ground``."""
     n = len(H0)
     ids = [f"A{i + 1}" for i in range(n)]
     c = Coordinator(CoordinationConfig(mode=mode, max_jerk_mps3=jerk), GlideConfig(), ids,
@@ -64,11 +67,16 @@ def fly(jerk: float, mode: str = "consensus", obstacle=None, seconds: float = 80
         Rs.append(R)
         xs.append(X[:, sig.X_].copy())
         fl.append(c.flaring.copy())
+        keep = X.copy()
         X[:, sig.H] = R[:, sig.H_REF]
         X[:, sig.HDOT] = R[:, sig.HDOT_REF]
         X[:, sig.GAMMA] = np.arcsin(R[:, sig.HDOT_REF] / V)
         X[:, sig.X_] += V * np.cos(X[:, sig.GAMMA]) * DT
-        if until_ground and (X[:, sig.H] < 0.5).all() or not until_ground and k * DT >= seconds:
+        down = X[:, sig.H] < 0.5
+        if freeze is not None and k * DT >= freeze[1]:
+            X[freeze[0]] = keep[freeze[0]]
+            down[freeze[0]] = True
+        if until_ground and down.all() or not until_ground and k * DT >= seconds:
             break
     return {"R": np.array(Rs), "x": np.array(xs), "flaring": np.array(fl)}
 
@@ -192,3 +200,20 @@ def test_bound_is_a_validated_field():
         sc.replace(coordination=dataclasses.replace(sc.coordination, max_jerk_mps3=-1.0))
     with pytest.raises(ScenarioError, match="coordination.max_jerk_mps3"):
         sc.replace(coordination=dataclasses.replace(sc.coordination, max_jerk_mps3=math.nan))
+
+
+def test_an_ended_agents_reference_stays_bounded_and_the_others_land_together():
+    # A3 ends at 20 s, 300 m up (its row frozen, never flaring): its reference glides on to the
+    # ground, where the ground's clamp stops it in one tick; the jerk bound's state must stay
+    # within max_accel, or the slew drives that reference up at hundreds of m/s and the
+    # consensus pulls the others off their flare (measured before the fix: 574 m/s, A2 7 s late)
+    run = fly(1.0, freeze=(2, 20.0), until_ground=True)
+    R = run["R"]
+    assert (R[:, :, sig.HDOT_REF] <= 3.0 + 1e-9).all(), "no reference climbs beyond the bound"
+    a = accelerations(run)
+    assert np.abs(a[:, :2]).max() <= 1.0 + 1e-9
+    assert np.abs(np.diff(a[:, :2], axis=0)).max() <= 1.0 * DT + 1e-9
+    assert R[-1, 2, sig.H_REF] <= 1.0, "the ended agent's reference rests on the ground"
+    k1 = int(np.argmax(R[:, 0, sig.H_REF] < 0.5))
+    k2 = int(np.argmax(R[:, 1, sig.H_REF] < 0.5))
+    assert abs(k1 - k2) * DT < 0.5, f"A1 and A2 reach the ground {abs(k1 - k2) * DT:.1f} s apart"
