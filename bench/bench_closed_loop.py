@@ -1,30 +1,45 @@
 """Closed loop vs bare JSBSim: wall time of the 3-agent scenario, side by side in one run.
 
-closed loop = ``Simulator(scenario1).run()`` (baseline controller stack, telemetry on)
+closed loop = ``Simulator(scenario1).run()`` (the controller stack, telemetry on)
 bare        = the same three FDMs reset at the same ICs and trim, stepped for the same number of
               ticks with constant controls (``fdm.run()`` only).
-Prints both medians (of ``--repeat`` interleaved repeats) and the ratio. Goal: ratio <= 1.5.
+Every variant (``--variants``: ``pid``, ``fuzzy`` = the fuzzy allocator on its exact ``fast``
+engine, ``surface`` = the allocator on the tabulated ``surface`` backend, or ``<controller>`` /
+``fuzzy:<backend>``) is flown in the same rounds, interleaved, each round timing its own bare
+stepping right after it; the ratio is median(closed) / median(bare) per variant, and the spread
+is the least and greatest per-round ratio. Goal (issue 13): fuzzy allocator on the surface
+backend <= 1.5 (exact engine 2.10, PID 1.45 when the issue was filed).
 
-    python bench/bench_closed_loop.py [--duration 60] [--repeat 5]
+``--profile`` adds, per variant, where the closed loop's time goes beyond the bare stepping:
+cProfile's own time of the controllers' ``step``, the recorder and the rest, scaled to the
+unprofiled closed-loop time (cProfile slows Python calls, so these are shares, not times).
+
+    python bench/bench_closed_loop.py [--duration 60] [--repeat 5] [--variants pid,fuzzy,surface]
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import dataclasses
+import pstats
 import statistics
 import time
 
 from coland.harness.scenario import load_scenario
 from coland.harness.simulator import Fleet, Simulator
 
+CLOCK = time.perf_counter
+"""What is timed: wall time; ``--cpu`` switches to this process's CPU time (less sensitive to
+other processes taking the core on a shared machine)."""
+
 
 def closed_loop(fleet: Fleet, sc) -> tuple[float, int]:
     sim = Simulator(sc, fleet=fleet)
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     out = sim.run()
     sim.telemetry()
-    wall = time.perf_counter() - t0
+    wall = CLOCK() - t0
     assert all(s == "time_limit" for s in out.termination), out.termination
     return wall, sc.n_ticks
 
@@ -32,11 +47,48 @@ def closed_loop(fleet: Fleet, sc) -> tuple[float, int]:
 def bare(fleet: Fleet, sc, n_ticks: int) -> float:
     fleet.reset(sc)
     runs = [a.run for a in fleet.agents]
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     for _ in range(n_ticks):
         for r in runs:
             r()
-    return time.perf_counter() - t0
+    return CLOCK() - t0
+
+
+def variant(sc, name: str):
+    """The scenario flown by variant ``name`` (module doc)."""
+    if name == "surface":
+        name = "fuzzy:surface"
+    controller, _, backend = name.partition(":")
+    c = dataclasses.replace(sc.controller, longitudinal=controller)
+    if backend:
+        c = dataclasses.replace(c, fuzzy=dataclasses.replace(c.fuzzy, backend=backend))
+    elif controller == "fuzzy":
+        c = dataclasses.replace(c, fuzzy=dataclasses.replace(c.fuzzy, backend="fast"))
+    return sc.replace(controller=c)
+
+
+def profile_shares(fleet: Fleet, sc) -> dict[str, float]:
+    """Shares of the closed loop's profiled own time: JSBSim's run, controller steps, the
+    recorder (telemetry), the rest."""
+    prof = cProfile.Profile()
+    prof.enable()
+    closed_loop(fleet, sc)
+    prof.disable()
+    st = pstats.Stats(prof).stats  # (file, line, fn) -> (cc, nc, tt, ct, callers)
+    total = sum(v[2] for v in st.values())
+    shares = {"jsbsim run": 0.0, "controllers": 0.0, "telemetry": 0.0, "rest": 0.0}
+    for (file, _, fn), v in st.items():
+        own = v[2] / total
+        if fn == "run" and "jsbsim" in str(file) or "FGFDMExec" in fn or fn == "<method 'run' " \
+                "of 'jsbsim._jsbsim.FGFDMExec' objects>":
+            shares["jsbsim run"] += own
+        elif "controllers" in file:
+            shares["controllers"] += own
+        elif "telemetry" in file or "recorder" in file:
+            shares["telemetry"] += own
+        else:
+            shares["rest"] += own
+    return shares
 
 
 def main() -> None:
@@ -46,30 +98,49 @@ def main() -> None:
     ap.add_argument("--scenario", default="scenario1")
     ap.add_argument("--rate-divisor", type=int, default=None,
                     help="controller rate divisor (default: the scenario's)")
-    ap.add_argument("--controller", default=None, help="fuzzy or pid (default: the scenario's)")
+    ap.add_argument("--variants", default="pid,fuzzy,surface",
+                    help="comma-separated: pid, fuzzy (exact), surface, or fuzzy:<backend>")
+    ap.add_argument("--controller", default=None,
+                    help="one variant only (as --variants with one name; kept for old commands)")
+    ap.add_argument("--profile", action="store_true", help="where the time goes (module doc)")
+    ap.add_argument("--cpu", action="store_true", help="time CPU, not wall (CLOCK)")
     args = ap.parse_args()
+    if args.cpu:
+        global CLOCK
+        CLOCK = time.process_time
     sc = load_scenario(args.scenario).replace(duration_s=args.duration)
-    if args.controller is not None:
-        sc = sc.replace(controller=dataclasses.replace(sc.controller,
-                                                       longitudinal=args.controller))
     if args.rate_divisor is not None:
         sc = sc.replace(controller=dataclasses.replace(sc.controller,
                                                        rate_divisor=args.rate_divisor))
+    names = [args.controller] if args.controller else args.variants.split(",")
+    scs = {n: variant(sc, n) for n in names}
     fleet = Fleet(sc.aircraft, len(sc.agents), sc.dt_s)
-    closed_loop(fleet, sc)  # warm-up (trim cache, first-call costs)
-    cl, br = [], []
+    for s in scs.values():
+        closed_loop(fleet, s)  # warm-up (trim cache, compiled kernels, surface tables)
+    cl = {n: [] for n in names}
+    br = {n: [] for n in names}
     for _ in range(args.repeat):
-        w, n = closed_loop(fleet, sc)
-        cl.append(w)
-        br.append(bare(fleet, sc, n))
-    c, b = statistics.median(cl), statistics.median(br)
-    n = sc.n_ticks
-    print(f"scenario {sc.name} ({sc.controller.longitudinal}): {len(sc.agents)} agents, "
-          f"{n} ticks at {sc.rate_hz} Hz, "
-          f"controller every {sc.controller.rate_divisor} tick(s), log every {sc.log_divisor}")
-    print(f"closed loop: {c:.3f} s  ({c / n * 1e6:.1f} us/tick)")
-    print(f"bare JSBSim: {b:.3f} s  ({b / n * 1e6:.1f} us/tick)")
-    print(f"ratio closed/bare: {c / b:.2f}  (goal <= 1.5)")
+        for n, s in scs.items():
+            w, ticks = closed_loop(fleet, s)
+            cl[n].append(w)
+            br[n].append(bare(fleet, s, ticks))
+    n_ticks = sc.n_ticks
+    print(f"scenario {sc.name}: {len(sc.agents)} agents, {n_ticks} ticks at {sc.rate_hz} Hz, "
+          f"controller every {sc.controller.rate_divisor} tick(s), log every {sc.log_divisor}; "
+          f"{args.repeat} interleaved rounds, medians of {'CPU' if args.cpu else 'wall'} time")
+    print(f"{'variant':>16} {'closed [s]':>11} {'us/tick':>8} {'bare [s]':>9} {'ratio':>6} "
+          f"{'spread':>11}")
+    for n in names:
+        c, b = statistics.median(cl[n]), statistics.median(br[n])
+        per = [x / y for x, y in zip(cl[n], br[n], strict=True)]
+        print(f"{n:>16} {c:11.3f} {c / n_ticks * 1e6:8.1f} {b:9.3f} {c / b:6.2f} "
+              f"{min(per):5.2f}-{max(per):5.2f}")
+    print("goal: surface <= 1.5")
+    if args.profile:
+        print("\nprofiled own-time shares of the closed loop (cProfile):")
+        for n, s in scs.items():
+            sh = profile_shares(fleet, s)
+            print(f"{n:>16} " + "  ".join(f"{k} {v:5.1%}" for k, v in sh.items()))
 
 
 if __name__ == "__main__":

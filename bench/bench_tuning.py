@@ -1,29 +1,34 @@
-"""Tuning throughput: one NSGA-II generation on 1 and 2 local workers, seconds per evaluation,
-and the projected wall time of the paper-scale run (60 x 1000 evaluations).
+"""Tuning throughput, exact engine vs surface backend, and the paper-scale projection.
 
-generation  = ``LandingProblem([scenario1], executor=make_executor(w)).evaluate(X)`` (pymoo's
-              call, as NSGA-II's evaluator makes it) of the same random population X (uniform in
-              the spec bounds, ``--seed``), as NSGA-II's first generation is; timed cold (first
-              call: pool spawn + FDM build in each worker) and warm (second call, what every
-              later generation costs). Speedup = warm(1) / warm(w). Goal: speedup >= 1.9 on 2
-              cores.
-evaluation  = ``evaluation.evaluate_one(spec.DEFAULT, [scenario])`` in this process with a warm FDM
-              cache: the full scenario flown to touchdown by the default controller (median of
-              ``--repeat``). Random vectors often end early (crash, divergence), so a random
-              generation is cheaper per evaluation than a converged one; the projection uses
-              the larger of the two per-evaluation times.
-projection  = pop x gens evaluations x t_eval / speedup on this machine (goal <= 10 h), and on a
-              cluster of n cores gens x ceil(pop / n) x t_eval: the generation is a barrier (the
-              next one needs all ``pop`` results), evaluations are assumed to take equal time,
-              dispatch overhead is neglected, and beyond n = pop cores nothing is gained.
-              T / n is printed beside it for comparison.
+evaluation  = ``evaluation.evaluate_one(spec.DEFAULT, scenarios)``: the scenarios (default both
+              shipped ones) flown to touchdown by the default controller, in this process with
+              warm FDMs, with the fuzzy backend ``fast`` (the exact engine) and ``surface``
+              side by side: ``--repeat`` interleaved rounds, medians, spread = least and
+              greatest per-round ratio. Before every surface evaluation the table cache is
+              emptied, so each one pays its tables' build, as every new vector of an
+              optimisation does. Goal (issue 13): surface <= 0.7 x exact.
+generation  = ``LandingProblem(scenarios, executor=...).evaluate(X)`` (pymoo's call, as NSGA-II's
+              evaluator makes it) of one random population X (uniform in the spec bounds,
+              ``--seed``) with the surface backend, on 1 worker, ``--workers`` spawn workers
+              and a Dask LocalCluster of ``--workers`` processes on this machine
+              (``coland optimize --dask local``), timed cold (first call: spawn, imports, FDMs)
+              and warm (second call, what every later generation costs). Speedup =
+              warm(1) / warm(w). Concurrency = sum of the evaluations' own wall times / warm
+              wall; per-task overhead = (w x warm - sum of the evaluations' times) / pop.
+projection  = pop x gens evaluations x t_eval / speedup on this machine (goal <= 10 h), t_eval
+              the larger of the default vector's evaluation and the random generation's mean
+              (random vectors often end early); on a cluster of n cores
+              gens x ceil(pop / n) x (t_eval + Dask's measured per-task overhead): the generation
+              is a barrier (the next one needs all ``pop`` results), evaluations are assumed to
+              take equal time, and beyond n = pop cores nothing is gained. T / n beside it.
 
-    python bench/bench_tuning.py [--pop 8] [--workers 2] [--repeat 3] [--seed 0]
+    python bench/bench_tuning.py [--pop 8] [--workers 2] [--repeat 3] [--seed 0] [--no-dask]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import statistics
@@ -31,17 +36,25 @@ import time
 
 import numpy as np
 
-from coland.controllers.fuzzy import spec
+from coland.controllers.fuzzy import spec, surface
 from coland.harness.scenario import load_scenario
 from coland.tuning.evaluation import evaluate_one
 from coland.tuning.executors import make_executor
 from coland.tuning.problem import LandingProblem, evaluations
 
 
-def generation(scenarios, X: np.ndarray, workers: int) -> tuple[float, float, int, float]:
-    """Cold and warm wall time of evaluating X with ``workers``, feasible count and the
-    concurrency (sum of the evaluations' own wall times / generation wall time) of the warm one."""
-    with make_executor(workers) as executor:
+def with_backend(sc, backend: str):
+    """``sc`` with its fuzzy allocator on ``backend``."""
+    c = sc.controller
+    return sc.replace(controller=dataclasses.replace(
+        c, fuzzy=dataclasses.replace(c.fuzzy, backend=backend)))
+
+
+def generation(scenarios, X: np.ndarray, workers: int, dask: str | None = None
+               ) -> tuple[float, float, int, float, float]:
+    """Cold and warm wall time of evaluating X, the feasible count, the concurrency and the
+    per-task overhead [s] of the warm call (module doc)."""
+    with make_executor(workers, dask) as executor:
         problem = LandingProblem(scenarios, executor=executor)
         t0 = time.perf_counter()
         problem.evaluate(X)
@@ -49,19 +62,64 @@ def generation(scenarios, X: np.ndarray, workers: int) -> tuple[float, float, in
         t0 = time.perf_counter()
         evals = evaluations(X, problem.evaluate(X, return_as_dictionary=True))
         warm = time.perf_counter() - t0
-    return cold, warm, sum(e.feasible for e in evals), sum(e.wall_s for e in evals) / warm
+    own = sum(e.wall_s for e in evals)
+    return (cold, warm, sum(e.feasible for e in evals), own / warm,
+            max(0.0, (workers * warm - own) / len(X)))
 
 
-def per_evaluation(name: str, repeat: int) -> tuple[float, str]:
-    sc = load_scenario(name)
+def side_by_side(scenarios, repeat: int) -> tuple[dict[str, list[float]], dict[str, list[float]],
+                                                   list[float]]:
+    """Wall and CPU time of one evaluation of spec.DEFAULT per backend, interleaved rounds,
+    and the fraction of table tiles each surface evaluation built."""
+    scs = {b: [with_backend(s, b) for s in scenarios] for b in ("fast", "surface")}
     cache: dict = {}
-    evaluate_one(spec.DEFAULT, [sc], cache)  # builds the FDMs
-    walls, reason = [], ""
+    for b in scs:  # warm-up: FDMs, compiled kernels
+        evaluate_one(spec.DEFAULT, scs[b], cache)
+    walls: dict[str, list[float]] = {b: [] for b in scs}
+    cpus: dict[str, list[float]] = {b: [] for b in scs}
+    tiles = []
     for _ in range(repeat):
-        e = evaluate_one(spec.DEFAULT, [sc], cache)
-        walls.append(e.wall_s)
-        reason = "feasible" if e.feasible else e.reason
-    return statistics.median(walls), reason
+        for b, s in scs.items():
+            surface._CACHE.clear()  # every evaluation builds its tables (module doc)
+            c0 = time.process_time()
+            walls[b].append(evaluate_one(spec.DEFAULT, s, cache).wall_s)
+            cpus[b].append(time.process_time() - c0)
+            if b == "surface":
+                tiles.append(float(np.mean([t.built.mean() for t in surface._CACHE.values()])))
+    return walls, cpus, tiles
+
+
+GROUPS = (("JSBSim stepping", ("harness/period.py", "harness/fdm.py", "jsbsim")),
+          ("fuzzy engine/surface", ("fuzzy/engine.py", "fuzzy/surface.py")),
+          ("other controllers", ("controllers/",)),
+          ("telemetry", ("harness/telemetry.py", "records/")),
+          ("metrics + constraints", ("analysis/", "tuning/")),
+          ("pandas/numpy", ("pandas", "numpy")))
+
+
+def profile(scenarios, backend: str) -> dict[str, float]:
+    """Shares of one evaluation's profiled own time by where it is spent (:data:`GROUPS`,
+    first match of the file name; the rest is the harness's loop and Python)."""
+    import cProfile
+    import pstats
+
+    scs = [with_backend(s, backend) for s in scenarios]
+    cache: dict = {}
+    evaluate_one(spec.DEFAULT, scs, cache)
+    surface._CACHE.clear()
+    prof = cProfile.Profile()
+    prof.enable()
+    evaluate_one(spec.DEFAULT, scs, cache)
+    prof.disable()
+    st = pstats.Stats(prof).stats
+    total = sum(v[2] for v in st.values())
+    out = {g: 0.0 for g, _ in GROUPS} | {"harness loop + rest": 0.0}
+    for (file, _, fn), v in st.items():
+        where = f"{file} {fn}"
+        group = next((g for g, keys in GROUPS if any(k in where for k in keys)),
+                     "harness loop + rest")
+        out[group] += v[2] / total
+    return out
 
 
 def hms(s: float) -> str:
@@ -72,64 +130,89 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pop", type=int, default=8, help="population of the timed generation")
     ap.add_argument("--workers", type=int, default=2, help="parallel workers compared with 1")
-    ap.add_argument("--repeat", type=int, default=3, help="repeats of the per-evaluation time")
+    ap.add_argument("--repeat", type=int, default=3, help="rounds of the side-by-side evaluation")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenarios", default="scenario1,scenario2")
     ap.add_argument("--paper-pop", type=int, default=60)
     ap.add_argument("--paper-gens", type=int, default=1000)
+    ap.add_argument("--cluster-cores", type=int, default=32)
+    ap.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster")
+    ap.add_argument("--profile", action="store_true",
+                    help="where one evaluation's time goes, per backend (cProfile shares)")
+    ap.add_argument("--no-generation", action="store_true",
+                    help="only the side-by-side evaluation (and --profile)")
     args = ap.parse_args()
-    load = os.getloadavg()[0]
-    print(f"machine: {os.cpu_count()} logical cores, load average (1 min) {load:.2f} at start")
-    if load > 0.5:
-        print("  warning: other processes are running; the 2-worker time and the speedup are "
-              "understated when they take a core")
-    sc1 = load_scenario("scenario1")
+    print(f"machine: {os.cpu_count()} logical cores, load average (1 min) "
+          f"{os.getloadavg()[0]:.2f} at start")
+    names = args.scenarios.split(",")
+    scenarios = [load_scenario(n) for n in names]
+
+    print(f"\none evaluation of spec.DEFAULT over {'+'.join(names)}, {args.repeat} interleaved "
+          "rounds (this process, warm FDMs; surface: tables built in each):")
+    walls, cpus, tiles = side_by_side(scenarios, args.repeat)
+    med = {b: statistics.median(w) for b, w in walls.items()}
+    for clock, d in (("wall", walls), ("CPU", cpus)):
+        m = {b: statistics.median(w) for b, w in d.items()}
+        per = [x / y for x, y in zip(d["surface"], d["fast"], strict=True)]
+        for b, w in d.items():
+            print(f"  {clock:4s} {b:8s} {m[b]:.3f} s  (rounds {', '.join(f'{x:.3f}' for x in w)})")
+        r = m["surface"] / m["fast"]
+        print(f"  {clock:4s} surface / exact = {r:.3f}  (spread {min(per):.3f}-{max(per):.3f}; "
+              f"goal <= 0.7: {'met' if r <= 0.7 else 'NOT met'})")
+    print(f"  table tiles built per surface evaluation: {statistics.mean(tiles):.1%} of them")
+    surface._CACHE.clear()
+    t0 = time.perf_counter()
+    bl = spec.split(spec.DEFAULT[None])
+    surface.table(spec.TVC, bl["tvc"][0])
+    surface.table(spec.ELEVATOR, bl["elevator"][0])
+    print(f"  whole tables of both FIS (all tiles): {time.perf_counter() - t0:.3f} s")
+    if args.profile:
+        print("  profiled own-time shares of one evaluation (cProfile):")
+        for b in ("fast", "surface"):
+            sh = profile(scenarios, b)
+            print(f"  {b:8s} " + ", ".join(f"{k} {v:.1%}" for k, v in sh.items()))
+    if args.no_generation:
+        return
+
     rng = np.random.default_rng(args.seed)
     X = spec.LOWER + rng.random((args.pop, len(spec.LOWER))) * (spec.UPPER - spec.LOWER)
-
-    print(f"\none generation of scenario1, population {args.pop} (random, seed {args.seed}):")
+    surf = [with_backend(s, "surface") for s in scenarios]
+    print(f"\none generation over {'+'.join(names)}, surface backend, population {args.pop} "
+          f"(random, seed {args.seed}):")
     res = {}
-    for w in (1, args.workers):
-        cold, warm, n_feas, conc = generation([sc1], X, w)
-        res[w] = warm
-        print(f"  workers {w}: cold {cold:7.2f} s, warm {warm:7.2f} s "
+    backends = [("workers 1", 1, None), (f"workers {args.workers}", args.workers, None)]
+    if not args.no_dask:
+        backends.append((f"dask local {args.workers}", args.workers, "local"))
+    for label, w, dask in backends:
+        cold, warm, n_feas, conc, over = generation(surf, X, w, dask)
+        res[label] = (warm, over)
+        print(f"  {label:13s}: cold {cold:7.2f} s, warm {warm:7.2f} s "
               f"({warm / args.pop:.3f} s/eval, {n_feas}/{args.pop} feasible, "
-              f"concurrency {conc:.2f})")
-    speedup = res[1] / res[args.workers]
-    print(f"  speedup warm(1)/warm({args.workers}) = {speedup:.2f}  (goal >= 1.9: "
-          f"{'met' if speedup >= 1.9 else 'NOT met'}; efficiency {speedup / args.workers:.0%})")
-
-    print("\nseconds per evaluation, full scenario flown by spec.DEFAULT (warm FDMs, 1 process):")
-    t_eval = {}
-    for name in ("scenario1", "scenario2"):
-        t, why = per_evaluation(name, args.repeat)
-        t_eval[name] = t
-        print(f"  {name}: {t:.3f} s/eval ({why})")
-    t_gen = res[1] / args.pop
-    print(f"  random generation (workers 1): {t_gen:.3f} s/eval")
+              f"concurrency {conc:.2f}, overhead {over * 1e3:.0f} ms/task)")
+    w1 = res["workers 1"][0]
+    speedup = w1 / res[f"workers {args.workers}"][0]
+    print(f"  speedup warm(1)/warm({args.workers}) = {speedup:.2f}")
+    dask_over = res.get(f"dask local {args.workers}", (0.0, 0.0))[1]
+    if not args.no_dask:
+        print(f"  dask speedup warm(1)/warm(dask {args.workers}) = "
+              f"{w1 / res[f'dask local {args.workers}'][0]:.2f}")
 
     n = args.paper_pop * args.paper_gens
-    print(f"\nprojection of the paper-scale run: {args.paper_pop} x {args.paper_gens} = {n} "
-          "evaluations")
-    projected = {}
-    for label, names in (("scenario1", ("scenario1",)),
-                         ("scenario1+scenario2", ("scenario1", "scenario2"))):
-        t = max(sum(t_eval[s] for s in names), t_gen if names == ("scenario1",) else 0.0)
-        serial = n * t
-        local = serial / speedup
-        projected[label] = (t, local)
-        print(f"  {label}: t_eval {t:.3f} s -> 1 core {hms(serial)}, this machine "
-              f"({args.workers} workers, measured speedup {speedup:.2f}) {hms(local)} "
-              f"(goal <= 10 h: {'met' if local <= 10 * 3600 else 'NOT met'})")
-        for cores in (4, 8, 16, 32, 60):
-            barrier = args.paper_gens * math.ceil(args.paper_pop / cores) * t
-            print(f"      {cores:3d} cores: {hms(barrier):>9} with the generation barrier "
-                  f"(T/n = {hms(serial / cores)})")
+    t = max(med["surface"], w1 / args.pop)
+    serial = n * t
+    local = serial / speedup
+    print(f"\nprojection of the paper-scale run over {'+'.join(names)}, surface backend: "
+          f"{args.paper_pop} x {args.paper_gens} = {n} evaluations, t_eval {t:.3f} s")
+    print(f"  1 core {hms(serial)}; this machine ({args.workers} workers, measured speedup "
+          f"{speedup:.2f}) {hms(local)} (goal <= 10 h: "
+          f"{'met' if local <= 10 * 3600 else 'NOT met'})")
+    t_exact = max(med["fast"], w1 / args.pop * med["fast"] / med["surface"])
+    print(f"  (exact engine, t_eval {t_exact:.3f} s: {hms(n * t_exact / speedup)})")
+    for cores in sorted({4, 8, 16, args.cluster_cores, 60}):
+        barrier = args.paper_gens * math.ceil(args.paper_pop / cores) * (t + dask_over)
+        print(f"  {cores:3d} cores (Dask, +{dask_over * 1e3:.0f} ms/task): {hms(barrier):>9} "
+              f"with the generation barrier (T/n = {hms(serial / cores)})")
     print(f"\nload average (1 min) {os.getloadavg()[0]:.2f} at the end")
-    (t1, h1), (t12, h12) = projected["scenario1"], projected["scenario1+scenario2"]
-    print(f"\nfor `coland optimize --help` (coland/cli/tuning.py): a paper-scale run "
-          f"({args.paper_pop} x {args.paper_gens} = {n} evaluations) costs about {hms(h1)} "
-          f"with scenario1 ({t1:.2f} s per evaluation) and {hms(h12)} with both scenarios "
-          f"({t12:.2f} s), {args.workers} workers on this {os.cpu_count()}-core machine")
 
 
 if __name__ == "__main__":

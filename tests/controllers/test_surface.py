@@ -196,6 +196,18 @@ def test_deterministic_whatever_the_cache_and_the_row_order() -> None:
     perm = rng.permutation(4000)  # each pair alone of its neighbours
     shuffled = run(a[perm], b[perm], rows[perm])
     assert shuffled.tobytes() == first[perm].tobytes()
+    # built lazily (only the tiles the inputs visit, in their order) = built whole beforehand
+    surface._CACHE.clear()
+    lazy = surface.for_sampled(bl["tvc"], bl["elevator"], both)
+    near = [lazy.evaluate(a[q:q + 1] / 8, b[q:q + 1] / 8, np.empty(1), rows[q:q + 1])[0]
+            for q in range(300)]
+    assert 0 < lazy.built.mean() < 0.5  # a few tiles only
+    for k in range(4):
+        fis = spec.TVC if k < 2 else spec.ELEVATOR
+        surface.table(fis, bl[fis.name][k % 2])
+    whole = run(a[:300] / 8, b[:300] / 8, rows[:300])
+    assert np.array(near).tobytes() == whole.tobytes()
+    assert lazy.evaluate(a, b, np.empty(4000), rows).tobytes() == first.tobytes()
 
 
 def test_allocator_surface_backend_matches_fast() -> None:

@@ -32,18 +32,23 @@ Choices and where the numbers come from:
   tuned TVC FIS's). :data:`FLAG_TOL` = 2.5e-3° leaves a margin to issue 13's 0.01° for what
   the checks miss (a kink that bends inside a cell off its centre); tests/controllers/
   test_surface.py checks it on ≥ 10⁵ random inputs, the min/max crossover curves and the
-  edges, for the shipped and random vectors. A table of both FIS costs ≈ 4·10⁴ exact
-  evaluations, ≈ 0.13 s (measured 0.13–0.26 s on the shared machine), once per vector.
-  Sharp vectors (σ ratio near 0.2) have most cells flagged and fly nearly at the exact cost.
+  edges, for the shipped and random vectors. Sharp vectors (σ ratio near 0.2) have most
+  cells flagged and fly nearly at the exact engine's cost.
 * **Edges.** The exact engine clips an input to its universe and returns 0.0 for a NaN input;
   the lookup clips the same way (the edge nodes are exact evaluations at the clipped values, so
   beyond the universe the table is exact up to the interpolation along the edge) and returns
   0.0 for NaN.
+* **Built lazily, by tiles.** A table is built in tiles of :data:`TILE` × :data:`TILE` cells
+  ((TILE + 1)² nodes and TILE² centres, ≈ 0.7 ms), each the first time an input falls in it;
+  a whole table of both FIS costs ≈ 4·10⁴ exact evaluations, ≈ 0.13 s quiet (0.22–0.27 s
+  measured on the loaded shared machine), a tuning evaluation of the default vector over both
+  scenarios builds ≈ 19 % of the tiles. The values do not depend on the order in which tiles
+  are built (nodes and centres are pointwise exact evaluations; the 2 × 2 blocks align with
+  the tiles), so a lazily built table is bit for bit the whole one (tested).
 * **Cache.** A table depends only on (FIS, its 5 parameters, grid): it is built once per
   parameter vector and kept in a small per-process cache (:data:`CACHE_SIZE` entries,
   least-recently used), so the two scenarios of one tuning evaluation share it; the build time
-  falls inside the first ``reset`` of the allocator, i.e. inside each tuning evaluation's wall
-  time.
+  falls inside the flight that needs it, i.e. inside each tuning evaluation's wall time.
 """
 
 from __future__ import annotations
@@ -62,9 +67,10 @@ FLAG_TOL = 2.5e-3
 """Estimated bilinear error [deg] above which a cell is left to the exact engine."""
 CACHE_SIZE = 16
 """Tables kept per process (FIS, parameters, grid)."""
+TILE = 10
+"""Cells per side of a tile, the unit in which a table is built (even: 2 × 2 blocks align)."""
 
-_CACHE: OrderedDict[tuple[str, bytes, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = \
-    OrderedDict()
+_CACHE: OrderedDict[tuple[str, bytes, int], _Table] = OrderedDict()
 
 
 def _flags(T: np.ndarray, tol: float) -> np.ndarray:
@@ -89,41 +95,80 @@ def _flags(T: np.ndarray, tol: float) -> np.ndarray:
     return flag
 
 
-def table(fis: spec.FisDef, block: np.ndarray, grid: int = GRID,
-          tol: float = FLAG_TOL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The table of ``fis`` for one parameter block (5 values, ``spec.split``): (nodes T of
-    shape grid × grid, flagged cells of shape grid−1 × grid−1, [lo1, hi1, lo2, hi2]); cached."""
+class _Table:
+    """One FIS's table for one parameter block, built lazily tile by tile (module doc): nodes
+    ``T`` (grid × grid, NaN until built), flagged cells ``flag`` (grid−1 × grid−1, True until
+    built), ``built`` tiles, and the universes' ``box`` [lo1, hi1, lo2, hi2]."""
+
+    def __init__(self, fis: spec.FisDef, block: np.ndarray, grid: int, tol: float) -> None:
+        if (grid - 1) % TILE:
+            raise ValueError(f"grid − 1 must be a multiple of {TILE} (got {grid})")
+        self.s = spec.sample(fis, block[None, :])
+        self.u1 = np.linspace(self.s.u1[0, 0], self.s.u1[0, -1], grid)
+        self.u2 = np.linspace(self.s.u2[0, 0], self.s.u2[0, -1], grid)
+        self.tol = tol
+        self.T = np.full((grid, grid), np.nan)
+        self.flag = np.ones((grid - 1, grid - 1), dtype=np.bool_)
+        nt = (grid - 1) // TILE
+        self.built = np.zeros((nt, nt), dtype=np.bool_)
+        self.box = np.array([self.u1[0], self.u1[-1], self.u2[0], self.u2[-1]])
+
+    def build_tile(self, ti: int, tj: int) -> None:
+        """Nodes, centres and flags of tile (ti, tj): (TILE + 1)² + TILE² exact evaluations."""
+        if self.built[ti, tj]:
+            return
+        i0, j0 = ti * TILE, tj * TILE
+        u1 = self.u1[i0:i0 + TILE + 1]
+        u2 = self.u2[j0:j0 + TILE + 1]
+        m = TILE + 1
+        T = engine.evaluate(self.s, np.repeat(u1, m), np.tile(u2, m), None,
+                            np.zeros(m * m, dtype=np.int64)).reshape(m, m)
+        flag = _flags(T, self.tol)  # check (1): the 2 × 2 blocks (TILE is even: aligned)
+        c1 = 0.5 * (u1[:-1] + u1[1:])  # check (2): the cell centres
+        c2 = 0.5 * (u2[:-1] + u2[1:])
+        C = engine.evaluate(self.s, np.repeat(c1, TILE), np.tile(c2, TILE), None,
+                            np.zeros(TILE * TILE, dtype=np.int64)).reshape(TILE, TILE)
+        flag |= np.abs(C - 0.25 * (T[:-1, :-1] + T[1:, :-1] + T[:-1, 1:] + T[1:, 1:])) \
+            > self.tol
+        self.T[i0:i0 + m, j0:j0 + m] = T
+        self.flag[i0:i0 + TILE, j0:j0 + TILE] = flag
+        self.built[ti, tj] = True
+
+    def build_all(self) -> None:
+        for ti in range(self.built.shape[0]):
+            for tj in range(self.built.shape[1]):
+                self.build_tile(ti, tj)
+
+
+def _cached(fis: spec.FisDef, block: np.ndarray, grid: int, tol: float) -> _Table:
     block = np.ascontiguousarray(block, dtype=float).reshape(5)
     key = (f"{fis.name}:{tol!r}", block.tobytes(), grid)
     hit = _CACHE.get(key)
-    if hit is not None:
-        _CACHE.move_to_end(key)
-        return hit
-    s = spec.sample(fis, block[None, :])
-    u1 = np.linspace(s.u1[0, 0], s.u1[0, -1], grid)
-    u2 = np.linspace(s.u2[0, 0], s.u2[0, -1], grid)
-    a = np.repeat(u1, grid)
-    b = np.tile(u2, grid)
-    T = engine.evaluate(s, a, b, None, np.zeros(grid * grid, dtype=np.int64)).reshape(grid, grid)
-    flag = _flags(T, tol)  # check (1)
-    c1 = 0.5 * (u1[:-1] + u1[1:])  # check (2): the cell centres
-    c2 = 0.5 * (u2[:-1] + u2[1:])
-    m = grid - 1
-    C = engine.evaluate(s, np.repeat(c1, m), np.tile(c2, m), None,
-                        np.zeros(m * m, dtype=np.int64)).reshape(m, m)
-    flag |= np.abs(C - 0.25 * (T[:-1, :-1] + T[1:, :-1] + T[:-1, 1:] + T[1:, 1:])) > tol
-    out = (T, flag, np.array([u1[0], u1[-1], u2[0], u2[-1]]))
-    _CACHE[key] = out
-    while len(_CACHE) > CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return out
+    if hit is None:
+        hit = _CACHE[key] = _Table(fis, block, grid, tol)
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    _CACHE.move_to_end(key)
+    return hit
+
+
+def table(fis: spec.FisDef, block: np.ndarray, grid: int = GRID,
+          tol: float = FLAG_TOL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The whole table of ``fis`` for one parameter block (5 values, ``spec.split``): (nodes T
+    of shape grid × grid, flagged cells of shape grid−1 × grid−1, [lo1, hi1, lo2, hi2]); every
+    tile built (the loop builds only the tiles its inputs visit); cached."""
+    tab = _cached(fis, block, grid, tol)
+    tab.build_all()
+    return tab.T, tab.flag, tab.box
 
 
 @kernel
-def _lookup(T: np.ndarray, flag: np.ndarray, box: np.ndarray, rows: np.ndarray,
-            x1: np.ndarray, x2: np.ndarray, out: np.ndarray, need: np.ndarray) -> int:
-    """Bilinear lookup of every input pair in its table ``rows[e]``; the indices of the pairs
-    that fall in a flagged cell go to ``need`` (their ``out`` is left); returns their count."""
+def _lookup(T: np.ndarray, flag: np.ndarray, built: np.ndarray, box: np.ndarray,
+            rows: np.ndarray, x1: np.ndarray, x2: np.ndarray, out: np.ndarray,
+            need: np.ndarray, cell: np.ndarray) -> int:
+    """Bilinear lookup of every input pair in its table ``rows[e]``; the pairs that fall in a
+    tile not built yet or in a flagged cell go to ``need`` with their cell (i, j) in ``cell``
+    (their ``out`` is left); returns their count."""
     n = T.shape[1]
     k = 0
     for e in range(x1.shape[0]):
@@ -143,8 +188,10 @@ def _lookup(T: np.ndarray, flag: np.ndarray, box: np.ndarray, rows: np.ndarray,
         fb = (b - lo2) / (hi2 - lo2) * (n - 1)
         i = min(int(fa), n - 2)
         j = min(int(fb), n - 2)
-        if flag[t, i, j]:
+        if flag[t, i, j] or not built[t, i // TILE, j // TILE]:
             need[k] = e
+            cell[k, 0] = i
+            cell[k, 1] = j
             k += 1
             continue
         ta = fa - i
@@ -156,29 +203,48 @@ def _lookup(T: np.ndarray, flag: np.ndarray, box: np.ndarray, rows: np.ndarray,
 
 class Surface:
     """Tables for the rows of a stacked :class:`spec.Sampled` (one per (FIS, parameter block)
-    pair), evaluated like ``engine.evaluate``: flagged cells go to the exact engine on
-    ``exact``."""
+    pair), evaluated like ``engine.evaluate``: a tile is built when an input first falls in it;
+    flagged cells go to the exact engine on ``exact``."""
 
     def __init__(self, systems: list[tuple[spec.FisDef, np.ndarray]], exact: spec.Sampled,
                  grid: int = GRID, tol: float = FLAG_TOL) -> None:
-        tabs = [table(fis, block, grid, tol) for fis, block in systems]
-        self.T = np.ascontiguousarray(np.stack([t[0] for t in tabs]))
-        self.flag = np.ascontiguousarray(np.stack([t[1] for t in tabs]))
-        self.box = np.ascontiguousarray(np.stack([t[2] for t in tabs]))
+        self._tabs = [_cached(fis, block, grid, tol) for fis, block in systems]
+        self.T = np.ascontiguousarray(np.stack([t.T for t in self._tabs]))
+        self.flag = np.ascontiguousarray(np.stack([t.flag for t in self._tabs]))
+        self.built = np.ascontiguousarray(np.stack([t.built for t in self._tabs]))
+        self.box = np.ascontiguousarray(np.stack([t.box for t in self._tabs]))
         self.exact = exact
         self._need = np.empty(0, dtype=np.int64)
+        self._cell = np.empty((0, 2), dtype=np.int64)
 
-    @property
-    def flagged_fraction(self) -> float:
-        """Fraction of the cells left to the exact engine (all tables)."""
-        return float(self.flag.mean())
+    def _build(self, t: int, ti: int, tj: int) -> None:
+        tab = self._tabs[t]
+        tab.build_tile(ti, tj)
+        i0, j0 = ti * TILE, tj * TILE
+        self.T[t, i0:i0 + TILE + 1, j0:j0 + TILE + 1] = tab.T[i0:i0 + TILE + 1, j0:j0 + TILE + 1]
+        self.flag[t, i0:i0 + TILE, j0:j0 + TILE] = tab.flag[i0:i0 + TILE, j0:j0 + TILE]
+        self.built[t, ti, tj] = True
 
     def evaluate(self, x1: np.ndarray, x2: np.ndarray, out: np.ndarray,
                  rows: np.ndarray) -> np.ndarray:
         """Crisp outputs of the input pairs (pair e on table ``rows[e]``) into ``out``."""
         if self._need.shape[0] < x1.shape[0]:
             self._need = np.empty(x1.shape[0], dtype=np.int64)
-        k = _lookup(self.T, self.flag, self.box, rows, x1, x2, out, self._need)
+            self._cell = np.empty((x1.shape[0], 2), dtype=np.int64)
+        args = (self.T, self.flag, self.built, self.box, rows, x1, x2, out, self._need,
+                self._cell)
+        k = _lookup(*args)
+        if not k:
+            return out
+        fresh = False
+        for q in range(k):
+            t = int(rows[self._need[q]])
+            ti, tj = int(self._cell[q, 0]) // TILE, int(self._cell[q, 1]) // TILE
+            if not self.built[t, ti, tj]:
+                self._build(t, ti, tj)
+                fresh = True
+        if fresh:  # the new tiles' unflagged cells interpolate
+            k = _lookup(*args)
         if k:
             idx = self._need[:k]
             out[idx] = engine.evaluate(self.exact, x1[idx], x2[idx], None, rows[idx])
