@@ -78,7 +78,8 @@ def test_the_jammed_agent_lands_with_the_others(flight):
 @pytest.mark.slow
 def test_without_moment_allocation_and_brake_the_jammed_agent_does_not_land(scenario):
     # the configuration before issue 13: angle allocation, no speed brake (measured: A3 climbs
-    # away and is 620 m up at the time limit)
+    # away, 1298 m up at the 400 s limit; with the managed brake but angle allocation it ends
+    # as missed_approach at 257 s)
     c = scenario.controller
     old = scenario.replace(controller=dataclasses.replace(
         c, fuzzy=dataclasses.replace(c.fuzzy, allocation="angle"),
@@ -88,9 +89,10 @@ def test_without_moment_allocation_and_brake_the_jammed_agent_does_not_land(scen
     assert m["agents"]["A1"]["termination"] == "landed"
 
 
-@pytest.mark.xfail(strict=True, reason="hard-over elevator: A3 diverges in alpha 0.5 s after "
-                   "the strike, before the fault is detected; the nozzle needs the stuck "
-                   "elevator's moment fed forward and its own pitch-rate damping (lead report)")
+@pytest.mark.xfail(strict=True, reason="hard-over elevator (to the nose-up stop, 11.4 deg from "
+                   "trim): detected after 0.5 s A3 diverges in alpha at the detection; after "
+                   "0.1 s the nozzle holds it (near its 20 deg stop) but it floats and ends "
+                   "missed_approach (measured; reported to the lead)")
 @pytest.mark.parametrize("direction", ["command"])
 def test_hardover_variant_lands(scenario, direction):
     (fault,) = scenario.faults
