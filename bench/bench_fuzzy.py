@@ -6,6 +6,11 @@
 (c) the closed-loop ratio of bench_closed_loop.py with the fuzzy allocator flying
     (goal: <= 1.5), and with the PID baseline for reference.
 
+The ``surface`` backend (issue 13: tables of the exact engine, interpolated) is timed the same
+way beside the fast engine, its tables built beforehand (a tuning evaluation pays for them:
+bench_tuning.py), and flies (c) too; its largest difference from the fast engine over the timed
+inputs is printed.
+
 For (a) both engines are timed the same way: ``--repeat`` batches of ``--calls`` calls, one call
 = both FIS for 3 agents, every call on a fresh input set drawn from one seeded generator (the
 same sequence for both engines, none seen before, the warm-up included), best batch mean.
@@ -25,7 +30,7 @@ import time
 import numpy as np
 from bench_closed_loop import bare, closed_loop
 
-from coland.controllers.fuzzy import engine, reference, spec
+from coland.controllers.fuzzy import engine, reference, spec, surface
 from coland.harness.scenario import load_scenario
 from coland.harness.simulator import Fleet
 
@@ -79,6 +84,15 @@ def main() -> None:
     out = np.empty(2 * n)
     engine.evaluate(both, *warm, out, rows)  # compile / warm up
     fast = best_of_inputs(lambda a, b: engine.evaluate(both, a, b, out, rows), batches)
+    for fis in (spec.TVC, spec.ELEVATOR):  # whole tables: the timed calls build nothing
+        surface.table(fis, blocks[fis.name][0])
+    surf = surface.for_sampled(blocks["tvc"], blocks["elevator"], both)
+    out_s = np.empty(2 * n)
+    surf.evaluate(*warm, out_s, rows)
+    tab = best_of_inputs(lambda a, b: surf.evaluate(a, b, out_s, rows), batches)
+    surf_diff = max(float(np.max(np.abs(surf.evaluate(a, b, np.empty(2 * n), rows)
+                                        - engine.evaluate(both, a, b, None, rows))))
+                    for a, b in sum(batches, []))
 
     # scikit-fuzzy, plain ControlSystemSimulation (stock rule ordering), same sets and inputs
     from skfuzzy import control as ctrl
@@ -114,8 +128,11 @@ def main() -> None:
     step = best_of(one_step, args.repeat, 2000)
 
     ratios = {}
-    for name in ("fuzzy", "pid"):
-        s2 = sc.replace(controller=dataclasses.replace(sc.controller, longitudinal=name))
+    for name in ("fuzzy", "surface", "pid"):
+        c = dataclasses.replace(sc.controller, longitudinal="pid" if name == "pid" else "fuzzy")
+        c = dataclasses.replace(c, fuzzy=dataclasses.replace(
+            c.fuzzy, backend="surface" if name == "surface" else "fast"))
+        s2 = sc.replace(controller=c)
         closed_loop(fleet, s2)  # warm-up
         cl, br = [], []
         for _ in range(args.repeat):
@@ -131,9 +148,12 @@ def main() -> None:
     print(f"  scikit-fuzzy           {sk * 1e6:10.0f} us  ({sk_one * 1e3:.1f} ms per compute)")
     print(f"(a) skfuzzy / fast       {sk / fast:10.0f} x   (goal >= 1000)")
     print(f"  one JSBSim step, {n} aircraft {step * 1e6:6.2f} us")
+    print(f"  surface backend        {tab * 1e6:10.2f} us  (|surface - fast| <= {surf_diff:.1e}°)")
     print(f"(b) fast / JSBSim step   {fast / step:10.2f} x   (goal <= 1.0)")
+    print(f"    surface / JSBSim step{tab / step:10.2f} x")
     print(f"(c) closed loop / bare JSBSim, controllers every {sc.controller.rate_divisor} ticks: "
-          f"fuzzy {ratios['fuzzy']:.2f} (goal <= 1.5), pid {ratios['pid']:.2f}")
+          f"fuzzy {ratios['fuzzy']:.2f}, surface {ratios['surface']:.2f} (goal <= 1.5), "
+          f"pid {ratios['pid']:.2f}")
 
 
 if __name__ == "__main__":
