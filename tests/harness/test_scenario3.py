@@ -76,6 +76,19 @@ def test_the_jammed_agent_lands_with_the_others(flight):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("height_m", [480.0, 20.0])
+def test_a_jam_during_the_join_or_in_the_flare_also_lands(scenario, height_m):
+    # 480 m: A3 (from 510 m) is still joining the consensus, its elevator off trim; 20 m: in
+    # the flare (measured: spread 0.26 s and 0.05 s, A3 at 0.31 and 0.30 m/s)
+    (fault,) = scenario.faults
+    m = simulate(scenario.replace(faults=(dataclasses.replace(fault, below_height_m=height_m),
+                                          ))).metrics
+    assert m["fleet"]["landed_all"], {a: v["termination"] for a, v in m["agents"].items()}
+    assert m["agents"]["A3"]["touchdown_sink_rate_mps"] <= 1.0
+    assert m["fleet"]["touchdown_spread_s"] <= 1.0
+
+
+@pytest.mark.slow
 def test_without_moment_allocation_and_brake_the_jammed_agent_does_not_land(scenario):
     # the configuration before issue 13: angle allocation, no speed brake (measured: A3 climbs
     # away, 1298 m up at the 400 s limit; with the managed brake but angle allocation it ends
