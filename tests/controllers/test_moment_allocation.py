@@ -19,6 +19,7 @@ from coland.controllers.fuzzy.config import FuzzyConfig
 from coland.controllers.fuzzy.moment import (
     ARM_M,
     SPAN_RAD,
+    TRIM_TIME_S,
     MomentAllocation,
     elevator_power,
     isa_density,
@@ -28,6 +29,7 @@ from coland.harness.scenario import AgentIC, ScenarioError, load_scenario
 
 D = math.pi / 180.0
 K_Q = 0.5
+DT = 0.025  # the controller period (40 Hz)
 T_REF = 9.6
 
 
@@ -64,7 +66,7 @@ def test_isa_and_elevator_power_match_the_aircraft_readme():
 def test_at_the_reference_thrust_moment_gives_the_angle_allocation():
     """T = T_ref: δT = trim + ΔδT_fis, δe = trim + Δδe_fis + k_q q (the paper's angles)."""
     X, R, U, B = _rows(T_REF / 160.0, 0.7, -1.3, q=0.02)
-    _alloc().apply(U, B, X, R, np.zeros(1), K_Q)
+    _alloc().apply(U, B, X, R, np.zeros(1), K_Q, DT)
     assert U[0, sig.TVC] == pytest.approx(0.7 * D, rel=1e-12)
     assert U[0, sig.ELEVATOR] == pytest.approx(R[0, sig.ELEV_TRIM] - 1.3 * D + K_Q * 0.02,
                                                rel=1e-12)
@@ -75,7 +77,7 @@ def test_the_nozzle_angle_scales_so_the_moment_stays(thrust):
     """l·T·Δδ = l·T_ref·ΔδT_fis at any thrust above the threshold (no saturation)."""
     X, R, U, B = _rows(thrust / 160.0, 2.0, 0.0)
     trim_t = np.array([0.01])
-    _alloc().apply(U, B, X, R, trim_t, K_Q)
+    _alloc().apply(U, B, X, R, trim_t, K_Q, DT)
     moment = ARM_M * thrust * (U[0, sig.TVC] - trim_t[0])
     assert moment == pytest.approx(ARM_M * T_REF * 2.0 * D, rel=1e-12)
     assert U[0, sig.ELEVATOR] == pytest.approx(R[0, sig.ELEV_TRIM], abs=1e-15)
@@ -86,19 +88,19 @@ def test_below_the_threshold_the_elevator_takes_the_nozzle_moment():
     m_e = elevator_power(510.0, 46.0)
     t_low = 0.019 * m_e / ARM_M
     X, R, U, B = _rows(t_low / 160.0, 3.0, 0.5)
-    _alloc().apply(U, B, X, R, np.array([0.002]), K_Q)
+    _alloc().apply(U, B, X, R, np.array([0.002]), K_Q, DT)
     assert U[0, sig.TVC] == 0.002
     extra = ARM_M * T_REF * 3.0 * D / m_e
     assert U[0, sig.ELEVATOR] == pytest.approx(R[0, sig.ELEV_TRIM] + 0.5 * D + extra, rel=1e-12)
     X, R, U, B = _rows(0.021 * m_e / ARM_M / 160.0, 3.0, 0.5)  # just above: the nozzle moves
-    _alloc().apply(U, B, X, R, np.zeros(1), K_Q)
+    _alloc().apply(U, B, X, R, np.zeros(1), K_Q, DT)
     assert U[0, sig.TVC] != 0.0
 
 
 def test_saturation_moves_the_rest_to_the_elevator_and_keeps_the_moment():
     """A moment beyond the span: nozzle at +20°, nozzle + elevator moments = the asked one."""
     X, R, U, B = _rows(5.0 / 160.0, 15.0, 0.0)  # 5 N: 15° at 9.6 N ≈ 29° at 5 N
-    _alloc().apply(U, B, X, R, np.zeros(1), K_Q)
+    _alloc().apply(U, B, X, R, np.zeros(1), K_Q, DT)
     assert U[0, sig.TVC] == SPAN_RAD
     m_e = elevator_power(510.0, 46.0)
     given = ARM_M * 5.0 * SPAN_RAD + m_e * (U[0, sig.ELEVATOR] - R[0, sig.ELEV_TRIM])
@@ -110,14 +112,32 @@ def test_a_lost_elevator_hands_all_the_moment_and_the_damping_to_the_nozzle():
     jam = math.radians(-8.9 + 1.0)
     X, R, U, B = _rows([80.0 / 160.0, 80.0 / 160.0], [0.5, 0.5], [-1.0, -1.0], q=0.03)
     a = _alloc(jam, None)
-    a.apply(U, B, X, R, np.zeros(2), K_Q)
+    a.apply(U, B, X, R, np.zeros(2), K_Q, DT)
     m_e = elevator_power(510.0, 46.0)
-    want = ARM_M * T_REF * 0.5 * D + m_e * (-1.0 * D + K_Q * 0.03) - m_e * 1.0 * D
+    fis = ARM_M * T_REF * 0.5 * D + m_e * (-1.0 * D + K_Q * 0.03)
+    want = fis * (1.0 + DT / TRIM_TIME_S) - m_e * 1.0 * D  # the trim's first step: dt/τ · fis
     assert ARM_M * 80.0 * U[0, sig.TVC] == pytest.approx(want, rel=1e-12)
     assert U[0, sig.ELEVATOR] == jam
     assert ARM_M * 80.0 * U[1, sig.TVC] == pytest.approx(ARM_M * T_REF * 0.5 * D, rel=1e-12)
     a.reset(2)
     assert not a.lost.any(), "a new flight starts with every elevator working"
+
+
+def test_the_lost_elevator_trim_integrates_the_fis_moment_and_is_bounded():
+    """A standing FIS request is integrated into the nozzle's trim at 1/τ (τ = TRIM_TIME_S:
+    after τ the trim equals the request), and never beyond what the nozzle can push,
+    l T · 20°."""
+    X, R, U, B = _rows(0.5, 0.5, 0.0)
+    a = _alloc(math.radians(-8.9))
+    fis = ARM_M * T_REF * 0.5 * D
+    for _ in range(round(TRIM_TIME_S / DT)):
+        a.apply(U, B, X, R, np.zeros(1), 0.0, DT)
+    assert a.bias[0] == pytest.approx(fis, rel=1e-9)
+    B[2, 0] = 20.0  # a request far beyond the nozzle
+    for _ in range(round(10 * TRIM_TIME_S / DT)):
+        a.apply(U, B, X, R, np.zeros(1), 0.0, DT)
+    assert a.bias[0] == pytest.approx(ARM_M * 80.0 * SPAN_RAD, rel=1e-12)
+    assert U[0, sig.TVC] == SPAN_RAD
 
 
 def test_angle_allocation_refuses_the_moment_fields():

@@ -146,7 +146,7 @@ class FuzzyAllocator:
         if self._moment is None:
             _apply(U, B, X, R, self._trim_t, self.k_q)
         else:
-            self._moment.apply(U, B, X, R, self._trim_t, self.k_q)
+            self._moment.apply(U, B, X, R, self._trim_t, self.k_q, dt_s)
 
     def actuator_failed(self, i: int, actuator: str, position_rad: float) -> None:
         """The harness's fault detection: agent ``i``'s ``actuator`` is gone, stuck at

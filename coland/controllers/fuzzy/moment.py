@@ -36,8 +36,16 @@ pitch-rate damper as the equivalent moment (M_δe · k_q · q, so the damping is
 whatever the thrust, since δT = M / (l T) removes the ~6× loop-gain rise from 10 to 58 N that
 made the wider-span nozzle diverge, robustness.md), less the moment of the jammed surface about
 the trim at the current height, M_δe · (δe_jam − δe_trim(h)). No threshold then (the nozzle is
-all there is); the elevator command is left at the jammed position. The speed brake's energy
-manager must keep thrust up for the nozzle to have the authority (a +20° hard-over needs
+all there is); the elevator command is left at the jammed position. The FIS have no
+integrator, and the model of the jam's moment misses what the new equilibrium brings (the
+jammed surface's lift moves α by ≈ 1.6°: Cm_α Δα ≈ 1.4 N·m), so the nozzle also integrates
+the FIS moment into a trim, bias += dt/τ · (M_T + M_δe Δδe_fis + M_δe k_q q), τ =
+:data:`TRIM_TIME_S` = 10 s (5× the short period's 2 s), bounded by what the nozzle can push
+(l T · 20°). Measured, single agent, fault at 300 m, managed brake, T_ref 80 N: without the
+trim a nose-up hard-over holds a standing 3.4 m above the glide and floats past the flare's
+limit (missed approach); with it it lands at 0.19 m/s (stuck 0.24, zero 0.38 m/s; τ = 3 s
+gives the same to 0.03 m/s). The speed brake's energy manager must keep thrust up for the
+nozzle to have the authority (a +20° hard-over needs
 ≈ 32 N·m, which the nozzle gives only above ≈ 120 N).
 """
 
@@ -58,6 +66,7 @@ CMDE_PER_RAD = -0.5  # Cm_δe (aircraft XML aero/coef/Cmde, Beard & McLain App. 
 THRUST_MAX_N = 160.0  # thrust at throttle 1 (aircraft README §3, electric engine, no spool)
 SPAN_RAD = math.radians(20.0)  # nozzle stops (aircraft XML: clipto ±0.349 rad)
 GLIDE_THRUST_N = 9.6  # 510 m glide trim thrust (aircraft README §3: 9.601 N)
+TRIM_TIME_S = 10.0  # elevator lost: time constant of the nozzle's moment trim (module note)
 _RHO0, _T0, _LAPSE, _EXP = 1.225, 288.15, 0.0065, 4.255876  # ISA troposphere, g0 M/(R L) − 1
 
 
@@ -77,11 +86,12 @@ def elevator_power(h_m: float, v_mps: float) -> float:
 @kernel
 def moment_apply(U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
                  trim_t: np.ndarray, k_q: float, p: np.ndarray, lost: np.ndarray,
-                 jam: np.ndarray) -> None:
+                 jam: np.ndarray, bias: np.ndarray, dt_s: float) -> None:
     """Elevator and nozzle commands from the FIS outputs (B row 2, deg) as moments.
 
     ``p`` = (T_ref [N], T_max [N], min ratio [-]); ``lost[i]`` 1 once agent i's elevator is
-    known to be gone, ``jam[i]`` its position then [rad]. Writes U's ELEVATOR and TVC."""
+    known to be gone, ``jam[i]`` its position then [rad], ``bias[i]`` its moment trim [N·m]
+    (integrated here over ``dt_s``). Writes U's ELEVATOR and TVC."""
     d = math.pi / 180.0
     n = U.shape[0]
     t_ref, t_max, ratio = p[0], p[1], p[2]
@@ -91,7 +101,10 @@ def moment_apply(U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
         moment = ARM_M * t_ref * B[2, i] * d
         de = B[2, n + i] * d + k_q * X[i, sig.Q]
         if lost[i] != 0.0:  # the nozzle takes all: FIS, damper, and the jammed surface's offset
-            moment += m_e * (de - (jam[i] - R[i, sig.ELEV_TRIM]))
+            fis = moment + m_e * de
+            reach = m_t * SPAN_RAD  # the trim winds no further than the nozzle can push
+            bias[i] = min(max(bias[i] + dt_s / TRIM_TIME_S * fis, -reach), reach)
+            moment = fis + bias[i] - m_e * (jam[i] - R[i, sig.ELEV_TRIM])
             dt = moment / max(m_t, 1e-9)
             U[i, sig.TVC] = min(max(trim_t[i] + dt, -SPAN_RAD), SPAN_RAD)
             U[i, sig.ELEVATOR] = jam[i]
@@ -114,11 +127,13 @@ class MomentAllocation:
         self.p = np.array([tvc_ref_thrust_n, thrust_max_n, tvc_min_ratio], dtype=float)
         self.lost = np.zeros(0)
         self.jam = np.zeros(0)
+        self.bias = np.zeros(0)
 
     def reset(self, n: int) -> None:
         """A new flight of ``n`` agents: every elevator works."""
         self.lost = np.zeros(n)
         self.jam = np.zeros(n)
+        self.bias = np.zeros(n)
 
     def elevator_failed(self, i: int, position_rad: float) -> None:
         """Agent ``i``'s elevator is gone, stuck at ``position_rad`` (from then on)."""
@@ -126,6 +141,7 @@ class MomentAllocation:
         self.jam[i] = position_rad
 
     def apply(self, U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
-              trim_t: np.ndarray, k_q: float) -> None:
-        """Write U's elevator and nozzle columns (:func:`moment_apply`)."""
-        moment_apply(U, B, X, R, trim_t, k_q, self.p, self.lost, self.jam)
+              trim_t: np.ndarray, k_q: float, dt_s: float) -> None:
+        """Write U's elevator and nozzle columns (:func:`moment_apply`); ``dt_s`` the
+        controller period."""
+        moment_apply(U, B, X, R, trim_t, k_q, self.p, self.lost, self.jam, self.bias, dt_s)
