@@ -243,3 +243,49 @@ def test_fault_detection_reports_once_after_its_latency_with_the_position(detect
         assert math.radians(-20.0) < pos < math.radians(20.0)
     row = tel.loc[first_control_tick - first_control_tick % 6]
     assert row["elevator_deg"] >= math.degrees(pos) - 1e-9, "the position then, not later"
+
+
+def _braked(sc, allocation: str):
+    """``sc`` with the managed speed brake and the given allocation (T_ref 80 N for moment:
+    the glide thrust with the brake out)."""
+    c = sc.controller
+    fz = ({"allocation": "angle"} if allocation == "angle" else
+          {"allocation": "moment", "tvc_ref_thrust_n": 80.0})
+    return sc.replace(controller=dataclasses.replace(
+        c, fuzzy=dataclasses.replace(c.fuzzy, **fz),
+        energy=dataclasses.replace(c.energy, mode="managed")))
+
+
+def test_a_nose_up_hardover_lands_on_the_nozzle_with_the_brake_out():
+    """Elevator hard-over to −20° (12 N·m nose up) at 300 m, detected after 0.1 s: with moment
+    allocation and the managed brake (≈ 80 N, the nozzle's 20° is worth 22 N·m) the agent
+    lands below 1 m/s (0.19 measured; without the nozzle's moment trim it floated past the
+    flare's limit); the paper's angle allocation diverges in α."""
+    from coland import simulate
+
+    sc = load_scenario("scenario1").replace(
+        agents=(AgentIC(id="A1", altitude_m=510.0),),
+        coordination=CoordinationConfig(mode="none"),
+        faults=(FaultConfig(agent="A1", actuator="elevator", kind="hardover",
+                            direction="negative", below_height_m=300.0),))
+    a = simulate(_braked(sc, "moment")).metrics["agents"]["A1"]
+    assert a["termination"] == "landed"
+    assert a["touchdown_sink_rate_mps"] < 1.0
+    assert a["max_abs_tvc_deg"] > 15.0, "the nozzle holds the jam near its stop"
+    assert simulate(_braked(sc, "angle")).metrics["agents"]["A1"]["termination"] != "landed"
+
+
+def test_the_stuck_agent_lands_with_the_fleet():
+    """scenario1, A2's elevator stuck at 300 m, managed brake: with moment allocation all three
+    land (A2 at 0.24 m/s, 2.2 s after the others, measured), the verdict passes; with angle
+    allocation A2 does not land."""
+    from coland import simulate
+
+    sc = load_scenario("scenario1").replace(
+        faults=(FaultConfig(agent="A2", actuator="elevator", kind="stuck",
+                            below_height_m=300.0),))
+    m = simulate(_braked(sc, "moment")).metrics
+    assert m["fleet"]["landed_all"] and m["fleet"]["verdict"]["passed"]
+    assert m["agents"]["A2"]["touchdown_sink_rate_mps"] < 1.0
+    assert m["fleet"]["touchdown_spread_s"] < 5.0
+    assert simulate(_braked(sc, "angle")).metrics["agents"]["A2"]["termination"] != "landed"
