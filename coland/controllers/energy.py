@@ -36,7 +36,9 @@ Modes (``[controller.energy] mode``):
 Measured (shipped fuzzy controller, still air, b₀ = 1; scenario 1 / scenario 2, off → managed):
 all agents land both ways; touchdown spread 0.00 → 0.00 s / 0.71 → 0.72 s; J1 33.1 → 14.3 /
 170.0 → 61.9 deg²·s, J2 4.2 → 2.6 / 21.7 → 12.3 deg²·s; the nozzle's share of the incremental
-pitching moment 8.5–14.1 % → 28.0–33.4 % / 10.9–12.6 % → 31.6–32.8 %; throttle 0.00–0.64 →
+pitching moment (Σ|M_T| / (Σ|M_e| + Σ|M_T|) over the airborne telemetry rows, M_e = 1.125
+N·m/deg · q̄/q̄₅₁₀ · |δe − δe_trim|, M_T = 0.8 m · T · |sin δT|) 8.5–14.1 % → 28.0–33.4 % /
+10.9–12.6 % → 31.6–32.8 %; throttle 0.00–0.64 →
 0.48–0.88 / 0.00–0.65 → 0.38–0.88 (never saturated; the fixed brake saturates 1.4 s / 2.4–6.6 s);
 scenario 2's time at idle after the obstacle 20.5 s → 0 s, and its Table 2 h row (max |h − h_ref|
 in regulation, limit 0.5 m) 1.86 → 0.41 m (fixed brake: 1.29 m, set in A2's saturated climb).
@@ -45,7 +47,10 @@ the brake at b₀); it is there so a gust's throttle swing in the flare does not
 
 The initial deployment (``initial_norm``) is what the harness trims with (throttle, elevator
 and α of the IC and of the trim schedule), so a run with the brake out from the start has no
-transient. The telemetry column ``speedbrake_cmd`` (0..1) is the command in force.
+transient, provided its IC α and θ are the brake-out trim's (0.21° below the paper's 8.2°, the
+stowed trim; aircraft README §11): the leader's start then pitches at 0.19 °/s at most (stowed
+at 8.2°: 0.16 °/s), at 8.2° with the brake out at 0.62 °/s. The telemetry column
+``speedbrake_cmd`` (0..1) is the command in force.
 """
 
 from __future__ import annotations
