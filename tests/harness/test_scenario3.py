@@ -90,9 +90,9 @@ def test_a_jam_during_the_join_or_in_the_flare_also_lands(scenario, height_m):
 
 @pytest.mark.slow
 def test_without_moment_allocation_and_brake_the_jammed_agent_does_not_land(scenario):
-    # the configuration before issue 13: angle allocation, no speed brake (measured: A3 climbs
-    # away, 1298 m up at the 400 s limit; with the managed brake but angle allocation it ends
-    # as missed_approach at 257 s)
+    # the configuration before issue 13: angle allocation, no speed brake (measured: A3 floats
+    # 0.7 m up and ends as missed_approach at 277 s, with or without the jerk bound; with the
+    # managed brake but angle allocation, missed_approach at 257 s)
     c = scenario.controller
     old = scenario.replace(controller=dataclasses.replace(
         c, fuzzy=dataclasses.replace(c.fuzzy, allocation="angle"),
@@ -103,9 +103,9 @@ def test_without_moment_allocation_and_brake_the_jammed_agent_does_not_land(scen
 
 
 @pytest.mark.xfail(strict=True, reason="hard-over elevator (to the nose-up stop, 11.4 deg from "
-                   "trim): detected after 0.5 s A3 diverges in alpha at the detection; after "
-                   "0.1 s the nozzle holds it (near its 20 deg stop) but it floats and ends "
-                   "missed_approach (measured; reported to the lead)")
+                   "trim), detected after 0.1 s: the nozzle holds A3 (13 deg) but 4 m above its "
+                   "reference all the glide, and it floats 0.7 m up to missed_approach at 257 s "
+                   "(measured; 0.5 s detection: diverged in alpha; reported to the lead)")
 @pytest.mark.parametrize("direction", ["command"])
 def test_hardover_variant_lands(scenario, direction):
     (fault,) = scenario.faults
