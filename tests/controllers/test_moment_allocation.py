@@ -140,6 +140,21 @@ def test_the_lost_elevator_trim_integrates_the_fis_moment_and_is_bounded():
     assert U[0, sig.TVC] == SPAN_RAD
 
 
+def test_a_lost_elevator_moves_the_alpha_input_by_the_jam_lift():
+    """Jammed 11.1° nose up of trim: the trim α moves by CL_δe · Δδe / CL_α = −1.16°, so the
+    elevator FIS sees α − α_trim 1.16° higher; the TVC FIS's inputs and working agents keep
+    theirs."""
+    R = np.zeros((2, len(sig.REF)))
+    R[:, sig.ELEV_TRIM] = math.radians(-8.9)
+    B = np.ones((3, 4))
+    a = _alloc(math.radians(-20.0), None)
+    a.inputs(B, R)
+    shift = 0.36 * math.radians(-11.1) / 3.45
+    assert B[1, 2] == pytest.approx(1.0 - math.degrees(shift), rel=1e-12)
+    assert math.degrees(shift) == pytest.approx(-1.16, abs=0.01)
+    assert (B[:, [0, 1, 3]] == 1.0).all() and B[0, 2] == 1.0
+
+
 def test_angle_allocation_refuses_the_moment_fields():
     """A moment field set under allocation = 'angle' would be ignored: one message naming it."""
     assert FuzzyConfig().errors("controller.fuzzy.") == []

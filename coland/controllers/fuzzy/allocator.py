@@ -135,6 +135,8 @@ class FuzzyAllocator:
         """Write the elevator and TVC columns of ``U`` (absolute, rad)."""
         B = self.B
         _inputs(X, R, self.k_h, self.gamma_lim, B)
+        if self._moment is not None:
+            self._moment.inputs(B, R)
         if self.backend == "fast":
             evaluate(self._both, B[0], B[1], B[2], self._rows)
         elif self.backend == "surface":

@@ -36,16 +36,19 @@ pitch-rate damper as the equivalent moment (M_δe · k_q · q, so the damping is
 whatever the thrust, since δT = M / (l T) removes the ~6× loop-gain rise from 10 to 58 N that
 made the wider-span nozzle diverge, robustness.md), less the moment of the jammed surface about
 the trim at the current height, M_δe · (δe_jam − δe_trim(h)). No threshold then (the nozzle is
-all there is); the elevator command is left at the jammed position. The FIS have no
-integrator, and the model of the jam's moment misses what the new equilibrium brings (the
-jammed surface's lift moves α by ≈ 1.6°: Cm_α Δα ≈ 1.4 N·m), so the nozzle also integrates
-the FIS moment into a trim, bias += dt/τ · (M_T + M_δe Δδe_fis + M_δe k_q q), τ =
+all there is); the elevator command is left at the jammed position. The jammed surface's lift
+moves the equilibrium's α (CL_δe (δe_jam − δe_trim) / CL_α: −1.2° for a −20° hard-over from
+−8.9° trim; 1.6–2.2° measured with the nozzle's own normal force), so the elevator FIS's α
+input is then taken about that α (:func:`lost_inputs`); and the FIS have no integrator, while
+the jam model misses what the new equilibrium brings (Cm_α Δα ≈ 1.4 N·m), so the nozzle also
+integrates the FIS moment into a trim, bias += dt/τ · (M_T + M_δe Δδe_fis + M_δe k_q q), τ =
 :data:`TRIM_TIME_S` = 10 s (5× the short period's 2 s), bounded by what the nozzle can push
-(l T · 20°). Measured, single agent, fault at 300 m, managed brake, T_ref 80 N: without the
-trim a nose-up hard-over holds a standing 3.4 m above the glide and floats past the flare's
-limit (missed approach); with it it lands at 0.19 m/s (stuck 0.24, zero 0.38 m/s; τ = 3 s
-gives the same to 0.03 m/s). The speed brake's energy manager must keep thrust up for the
-nozzle to have the authority (a +20° hard-over needs
+(l T · 20°). Measured, fault at 300 m, managed brake, T_ref 80 N, nose-up (−20°) hard-over:
+without either a single agent holds a standing 3.4 m above the glide and floats past the
+flare's limit (missed approach); with the trim alone it lands at 0.19 m/s, but A2 of scenario2
+still floats; with both it lands at 0.20 m/s in scenario1 and scenario2 (4.2 and 5.1 s after
+the others). Stuck 0.24 m/s, zero 0.28 m/s (single agent). The speed brake's energy manager
+must keep thrust up for the nozzle to have the authority (a +20° hard-over needs
 ≈ 32 N·m, which the nozzle gives only above ≈ 120 N).
 """
 
@@ -63,6 +66,8 @@ ARM_M = 0.8  # nozzle's moment arm aft of the CG (aircraft XML <location> x = 0.
 S_M2 = 0.55  # wing area (aircraft XML <wingarea>)
 CHORD_M = 0.18994  # mean chord (aircraft XML <chord>)
 CMDE_PER_RAD = -0.5  # Cm_δe (aircraft XML aero/coef/Cmde, Beard & McLain App. E)
+CLDE_PER_RAD = -0.36  # CL_δe (aircraft XML aero/coef/CLde)
+CLALPHA_PER_RAD = 3.45  # CL_α (aircraft XML aero/coef/CLalpha)
 THRUST_MAX_N = 160.0  # thrust at throttle 1 (aircraft README §3, electric engine, no spool)
 SPAN_RAD = math.radians(20.0)  # nozzle stops (aircraft XML: clipto ±0.349 rad)
 GLIDE_THRUST_N = 9.6  # 510 m glide trim thrust (aircraft README §3: 9.601 N)
@@ -119,6 +124,18 @@ def moment_apply(U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
         U[i, sig.ELEVATOR] = R[i, sig.ELEV_TRIM] + de + unmet / m_e
 
 
+@kernel
+def lost_inputs(B: np.ndarray, R: np.ndarray, lost: np.ndarray, jam: np.ndarray) -> None:
+    """The elevator FIS's α input (B row 1, deg) of agents whose elevator is gone, taken about
+    the trim α the jammed surface leaves: its lift CL_δe (δe_jam − δe_trim) moves the trim α
+    by −CL_δe (δe_jam − δe_trim) / CL_α."""
+    n = lost.shape[0]
+    for i in range(n):
+        if lost[i] != 0.0:
+            shift = -CLDE_PER_RAD * (jam[i] - R[i, sig.ELEV_TRIM]) / CLALPHA_PER_RAD
+            B[1, n + i] -= shift * 180.0 / math.pi
+
+
 class MomentAllocation:
     """What the moment kernel keeps per flight: its parameters and which elevators are gone."""
 
@@ -139,6 +156,11 @@ class MomentAllocation:
         """Agent ``i``'s elevator is gone, stuck at ``position_rad`` (from then on)."""
         self.lost[i] = 1.0
         self.jam[i] = position_rad
+
+    def inputs(self, B: np.ndarray, R: np.ndarray) -> None:
+        """Correct the FIS inputs of agents whose elevator is gone (:func:`lost_inputs`)."""
+        if self.lost.any():
+            lost_inputs(B, R, self.lost, self.jam)
 
     def apply(self, U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
               trim_t: np.ndarray, k_q: float, dt_s: float) -> None:
