@@ -217,3 +217,37 @@ def test_an_ended_agents_reference_stays_bounded_and_the_others_land_together():
     k1 = int(np.argmax(R[:, 0, sig.H_REF] < 0.5))
     k2 = int(np.argmax(R[:, 1, sig.H_REF] < 0.5))
     assert abs(k1 - k2) * DT < 0.5, f"A1 and A2 reach the ground {abs(k1 - k2) * DT:.1f} s apart"
+
+
+def test_a_fitted_gain_chain_still_closes_within_its_jerk_aware_braking_reach():
+    # 20 agents on a directed chain, gain fitted to 10 s (k = 1.9/s): without the braking reach
+    # it overshoots agent after agent (55 s of spread, tests/harness/test_fleet_scale.py); with
+    # the jerk bound the chain still lands together and every acceleration stays within the
+    # bounds (the reach's jerk correction, a_b²/2J = 0.125 m/s here, is small: measured, the
+    # plain √(2 a_b |e|) passes this too; BRAKE_SHARE's other half is the margin)
+    n, jerk = 20, 1.0
+    ids = [f"A{i + 1}" for i in range(n)]
+    cfg = CoordinationConfig(mode="consensus", graph="chain", consensus_time_s=10.0,
+                             max_jerk_mps3=jerk)
+    c = Coordinator(cfg, GlideConfig(), ids, [0.0] * n, DT, None)
+    assert c.k_consensus_ps == pytest.approx(1.9)
+    X = np.zeros((n, len(sig.STATE)))
+    X[:, sig.H] = np.linspace(460.0, 560.0, n)[::-1]  # the leader highest, the chain below
+    X[:, sig.V] = V
+    X[:, sig.HDOT] = -V * math.sin(math.radians(3.0))
+    c.reset(X.copy(), schedule(n))
+    land = np.full(n, np.nan)
+    v_prev, a_prev = X[:, sig.HDOT].copy(), np.zeros(n)
+    k = 0
+    while np.isnan(land).any() and k < 16000:
+        k += 1
+        R = c.reference(X.copy(), k * DT).copy()
+        a = (R[:, sig.HDOT_REF] - v_prev) / DT
+        assert np.abs(a).max() <= 1.0 + 1e-9 and np.abs(a - a_prev).max() <= jerk * DT + 1e-9
+        v_prev, a_prev = R[:, sig.HDOT_REF].copy(), a
+        X[:, sig.H] = R[:, sig.H_REF]
+        X[:, sig.HDOT] = R[:, sig.HDOT_REF]
+        X[:, sig.X_] += V * DT
+        land[np.isnan(land) & (X[:, sig.H] < 0.5)] = k * DT
+    assert not np.isnan(land).any(), "every reference reaches the ground"
+    assert land.max() - land.min() < 0.5, f"spread {land.max() - land.min():.2f} s"
