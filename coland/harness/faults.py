@@ -66,6 +66,7 @@ from coland.controllers import signals as sig
 from coland.controllers.config import choice, ranged
 
 DETECTED_KINDS = ("stuck", "zero", "hardover")  # the kinds the fault detection reports
+DETECT_AFTER_S = 0.1  # the fault detection's default latency (module note)
 
 if TYPE_CHECKING:  # the FDM wrapper; imported for types only (this module loads no jsbsim)
     from coland.harness.fdm import Aircraft
@@ -113,7 +114,7 @@ class FaultConfig:
     loss_fraction: float | None = ranged(None, 0.0, 1.0,
                                          doc="loss_of_effectiveness: the fraction of its effect "
                                              "lost (1 = none left)")
-    detect_after_s: float = ranged(0.1, 0.0, 1e5,
+    detect_after_s: float = ranged(DETECT_AFTER_S, 0.0, 1e5,
                                    doc="the fault detection's latency: this long after the "
                                        "strike the controllers are told the actuator is gone "
                                        "(stuck, zero, hardover; their actuator_failed hook) [s]")
@@ -137,6 +138,9 @@ class FaultConfig:
                         f"{self.actuator}); remove it"]
         if self.direction != "command" and self.kind != "hardover":
             return [f"{prefix}direction: only kind hardover uses it; remove it"]
+        if self.kind not in DETECTED_KINDS and self.detect_after_s != DETECT_AFTER_S:
+            return [f"{prefix}detect_after_s: a {self.kind} fault is not reported by the fault "
+                    "detection; remove it"]
         if self.kind == "loss_of_effectiveness" and self.loss_fraction is None:
             return [f"{prefix}loss_fraction: required for kind loss_of_effectiveness"]
         return []

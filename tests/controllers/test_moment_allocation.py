@@ -304,3 +304,14 @@ def test_the_stuck_agent_lands_with_the_fleet():
     assert m["agents"]["A2"]["touchdown_sink_rate_mps"] < 1.0
     assert m["fleet"]["touchdown_spread_s"] < 5.0
     assert simulate(_braked(sc, "angle")).metrics["agents"]["A2"]["termination"] != "landed"
+
+
+def test_detect_after_s_on_an_unreported_fault_is_one_line():
+    """A loss of effectiveness is not reported: its detect_after_s would be ignored."""
+    f = FaultConfig(agent="A1", actuator="tvc", kind="loss_of_effectiveness", at_time_s=1.0,
+                    loss_fraction=0.5, detect_after_s=0.3)
+    assert f.errors("faults[0].", ["A1"]) == [
+        "faults[0].detect_after_s: a loss_of_effectiveness fault is not reported by the fault "
+        "detection; remove it"]
+    assert FaultConfig(agent="A1", actuator="elevator", kind="zero", at_time_s=1.0,
+                       detect_after_s=0.3).errors("faults[0].", ["A1"]) == []
