@@ -44,14 +44,14 @@ def schedule(n: int) -> TrimSchedule:
 
 def fly(jerk: float, mode: str = "consensus", obstacle=None, seconds: float = 80.0,
         until_ground: bool = False, freeze: tuple[int, float] | None = None,
-        ) -> dict[str, np.ndarray]:
+        feedback: str = "reference") -> dict[str, np.ndarray]:
     """Kinematic agents on their own reference; per tick the reference matrix and x.
     ``freeze`` = (agent, time): that agent's row stops changing then (it has ended: the
     harness no longer reads it) and counts as on the ground for ``until_ground``."""
     n = len(H0)
     ids = [f"A{i + 1}" for i in range(n)]
-    c = Coordinator(CoordinationConfig(mode=mode, max_jerk_mps3=jerk), GlideConfig(), ids,
-                    [0.0] * n, DT, obstacle)
+    c = Coordinator(CoordinationConfig(mode=mode, max_jerk_mps3=jerk, feedback=feedback),
+                    GlideConfig(), ids, [0.0] * n, DT, obstacle)
     X = np.zeros((n, len(sig.STATE)))
     X[:, sig.H] = H0
     X[:, sig.V] = V
@@ -251,3 +251,21 @@ def test_a_fitted_gain_chain_still_closes_within_its_jerk_aware_braking_reach():
         land[np.isnan(land) & (X[:, sig.H] < 0.5)] = k * DT
     assert not np.isnan(land).any(), "every reference reaches the ground"
     assert land.max() - land.min() < 0.5, f"spread {land.max() - land.min():.2f} s"
+
+
+@pytest.mark.parametrize(("mode", "obstacle"), [("consensus", None),
+                                                ("leader_follower", OBSTACLE)])
+def test_measured_feedback_is_slewed_and_still_lands(mode, obstacle):
+    # measured feedback's laws (controllers/measured.py) are unchanged: their acceleration is
+    # only slewed at J·dt, within the bounds, and the references still reach the ground. Its
+    # leader-follower law has no feed-forward of the leader's acceleration, so the slew adds a
+    # lag over the obstacle: measured 0.72 s between leader and followers unbounded, 1.35 s at
+    # J = 1 (consensus: 0.0 s both); bound 2 s
+    run = fly(1.0, mode, obstacle, until_ground=True, feedback="measured")
+    a = accelerations(run)
+    assert np.abs(a).max() <= 1.0 + 1e-9
+    assert np.abs(np.diff(a, axis=0)).max() <= 1.0 * DT + 1e-9
+    R = run["R"]
+    ground = [int(np.argmax(R[:, i, sig.H_REF] < 0.5)) for i in range(R.shape[1])]
+    assert all(R[g, i, sig.H_REF] < 0.5 for i, g in enumerate(ground)), "every one lands"
+    assert (max(ground) - min(ground)) * DT < (0.5 if mode == "consensus" else 2.0), ground
