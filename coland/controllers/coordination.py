@@ -61,7 +61,9 @@ leader–follower follower closes its velocity gap Δv to v_L + Δv_reach along 
 reference acceleration fed forward (without it the follower lags its moving target by
 a_L²/J in ḣ and by 6 m in h over scenario2's obstacle: overshoot 8 → 16 %, spread 0.7 → 2 s);
 the consensus first-order law closes on its target rate along the same curve; measured
-feedback's law keeps its own acceleration (``measured.py`` is unchanged); (ii) treats the
+feedback's law keeps its own acceleration (``measured.py`` is unchanged: without the
+feed-forward its leader–follower lags over the obstacle, 1.35 s at the ground against 0.72 s
+unbounded, kinematic); (ii) treats the
 bounds (climb, sink, the flare envelope, the obstacle's floor) as
 velocities approached along the same curve (the flare's ṙ ≤ 0 stays a hard clamp); (iii)
 slews a by at most J·dt; so γ_ref moves by at most (max_accel + τ J)·dt / (V cos γ) per tick.
