@@ -1,5 +1,9 @@
 """Pick the shipped tuned vector: the paper's rule plus a no-regression gate on both scenarios.
 
+The gate now lives in the package (``coland.tuning.gate``) and is part of ``coland pareto
+--choose`` (``--gate``, on by default for issue-13 runs); this script is kept to reproduce the
+shipped ``tuned.json`` from a paper run's folder.
+
     python docs/accept_tuned.py OPT_DIR [--workers 2] [--out FILE]
 
 The optimisation (``coland optimize``) judges Table 2's h and ḣ rows in regulation only
@@ -31,48 +35,22 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from coland.analysis.requirements import assess
-from coland.api import run_scenario
 from coland.controllers.fuzzy import spec
 from coland.records.params import save_params
+from coland.tuning import gate as _gate
 from coland.tuning.history import X_COLUMNS
-from coland.tuning.oscillation import OscillationCriteria, assess_flight, oscillating
 
-SLACK = 1.01
+SLACK = _gate.SLACK
 
 
 def gates(x: np.ndarray, ref: dict | None = None) -> dict:
-    """The gate values of one vector on both shipped scenarios, each flown once; with ``ref``,
-    it stops at the first failed gate (the values not flown are missing)."""
-    out: dict = {}
-    agents = []
-    for name in ("scenario1", "scenario2"):
-        r = run_scenario(name, write=False, params=np.asarray(x))
-        agents += assess_flight(r.telemetry, name)  # the oscillation test, on this flight
-        air = r.telemetry[r.telemetry["status"] == "flying"]
-        out[f"{name}_hdot_lag"] = float((air["hdot_mps"] - air["hdot_ref_mps"]).abs().max())
-        a = assess([(name, r.telemetry, r.metrics)])
-        out[f"{name}_viol"] = float(np.maximum(a.G, 0.0).sum())
-        f = r.metrics["fleet"]
-        out[f"{name}_J"] = f["J1_total"] + f["J2_total"]
-        out[f"{name}_landed"] = bool(f["landed_all"] and (f["touchdown_spread_s"] or 0) <= 1.0
-                                     and f.get("obstacle_cleared_all") is not False)
-        if ref is not None and not (out[f"{name}_hdot_lag"] <= SLACK * ref[f"{name}_hdot_lag"]
-                                    and out[f"{name}_landed"]):
-            out["oscillates"] = None
-            return out
-    out["oscillates"] = oscillating(agents, OscillationCriteria())
-    return out
+    """The gate values of one vector on both shipped scenarios (``coland.tuning.gate``)."""
+    return _gate.gates(x, _gate.gate_scenarios(), ref)
 
 
 def passes(g: dict, ref: dict) -> bool:
-    """Every gate of the module docstring."""
-    if "scenario2_viol" not in g or g.get("oscillates") is None:
-        return False
-    return (g["scenario1_hdot_lag"] <= SLACK * ref["scenario1_hdot_lag"]
-            and g["scenario2_hdot_lag"] <= SLACK * ref["scenario2_hdot_lag"]
-            and g["scenario2_landed"] and g["scenario1_landed"]
-            and g["scenario2_viol"] <= SLACK * ref["scenario2_viol"] and not g["oscillates"])
+    """Every gate of the module docstring (``coland.tuning.gate.passes``)."""
+    return _gate.passes(g, ref)
 
 
 def main() -> int:

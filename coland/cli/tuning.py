@@ -20,14 +20,37 @@ _TELEMETRY = ("pareto", "all", "none")  # tuning.runs.TELEMETRY_MODES (imported 
 
 _TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "pc": 0.9,
            "seed": 0}
-_DEFAULT_SCENARIO = "scenario1"
+
+
+_PRESETS = ("paper", "issue13")  # tuning.problem_spec.PRESETS (imported lazily)
+_DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks they agree)
 
 
 @click.command("optimize")
 @click.option("--scenario", "scenarios", multiple=True, metavar="S",
-              default=(_DEFAULT_SCENARIO,), show_default=True,
+              default=(), show_default="the --problem's: scenario1 (paper), "
+                                        "scenario1 and scenario2 (issue13)",
               help="Scenario to fly in every evaluation (repeatable; a .toml file or a shipped "
                    "name).")
+@click.option("--problem", "preset", type=click.Choice(_PRESETS), default=_DEFAULT_PRESET,
+              show_default=True,
+              help="What is optimised: 'paper' (the ten fuzzy variables, F = J1, J2, Table 2: "
+                   "what the shipped vector was tuned on) or 'issue13' (both scenarios, robust "
+                   "samples, whole-flight tracking bound, extended vector). The options below "
+                   "change one part of it.")
+@click.option("--decision", type=click.Choice(("paper", "extended")), default=None,
+              show_default="the --problem's",
+              help="Decision vector: the ten fuzzy variables, or with k_q_s, k_h_degpm and "
+                   "gamma_lead_s.")
+@click.option("--robust", type=click.Choice(("none", "issue13")), default=None,
+              show_default="the --problem's",
+              help="Robust samples flown with each scenario (turbulence samples and a fault).")
+@click.option("--score", type=click.Choice(("mean", "p95")), default=None,
+              show_default="the --problem's (mean)",
+              help="How a scenario's flights (nominal + samples) combine into J and ISE_h.")
+@click.option("--tracking/--no-tracking", "tracking", default=None,
+              show_default="the --problem's",
+              help="Bound the whole-flight ISE of h - h_ref at the hand-tuned vector's level.")
 @click.option("--pop", type=int, default=_TABLE3["pop"], show_default=True,
               help="Population size (Table 3).")
 @click.option("--gens", type=int, default=_TABLE3["gens"], show_default=True,
@@ -69,8 +92,16 @@ _DEFAULT_SCENARIO = "scenario1"
 def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta_c: float,
                  eta_m: float, pm: float, pc: float, workers: int | None, dask: str | None,
                  out: Path | None, resume_dir: Path | None, telemetry: str,
-                 progress: bool | None) -> None:
+                 progress: bool | None, preset: str = _DEFAULT_PRESET,
+                 decision: str | None = None, robust: str | None = None,
+                 score: str | None = None, tracking: bool | None = None) -> None:
     """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
+
+    --problem issue13 also bounds whole-flight tracking at the hand-tuned vector's level, flies
+    robust samples (turbulence, a fault) with each scenario and tunes three more gains
+    (coland.tuning.problem_spec); the hand-tuned vector is flown first to measure the bound,
+    and optimize.json records the problem (a resume keeps it). history.csv then also has the
+    hypervolume of the front per generation (column hv).
 
     Writes optimize.json, history.csv (one row per evaluation, appended every generation),
     checkpoint.npz (the optimiser's state as data, every generation) and, at the end,
@@ -89,7 +120,6 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
     four runs while it was shared; earlier, alone: 0.80 s, 6.95 h); both scenarios: 2.29 s per
     evaluation, about 24 h. The time grows as --pop × --gens.
     """
-    from coland.harness.scenario import load_scenario
     from coland.records.rundir import default_run_dir
     from coland.tuning.optimize import OptimizeError, Settings, optimize, resume
 
@@ -100,9 +130,11 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
     try:
         with _sigterm_as_interrupt():
             if resume_dir is not None:
-                given = [f"--{name.replace('_', '-')}" if name != "scenarios" else "--scenario"
+                flag = {"scenarios": "--scenario", "preset": "--problem"}
+                given = [flag.get(name, f"--{name.replace('_', '-')}")
                          for name in ("scenarios", "pop", "seed", "eta_c", "eta_m", "pm", "pc",
-                                      "out", "telemetry") if _given(name)]
+                                      "out", "telemetry", "preset", "decision", "robust",
+                                      "score", "tracking") if _given(name)]
                 if given:
                     raise Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
                                 f"are in {resume_dir / 'optimize.json'})")
@@ -113,10 +145,11 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                 settings = Settings(pop_size=pop, n_gen=gens, eta_c=eta_c, eta_m=eta_m,
                                     prob_mutation_var=pm, prob_crossover=pc, seed=seed)
                 _check_settings(settings)
-                scs = [load_scenario(s) for s in scenarios]
+                scs, problem = _problem(scenarios, preset, decision, robust, score, tracking)
                 folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
                 res = optimize(scs, settings, folder, workers=workers, dask=dask,
-                               progress=_show(progress), telemetry=telemetry)
+                               progress=_show(progress), telemetry=telemetry,
+                               problem=problem)
     except (ScenarioError, OptimizeError) as exc:
         raise Fail(str(exc)) from None
     except KeyboardInterrupt as exc:
@@ -131,6 +164,22 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
         _echo_runs(res.eval_runs, "evaluation run folders")
     if res.pareto_runs is not None:
         _echo_runs(res.pareto_runs, "pareto run folders")
+
+
+def _problem(scenarios: tuple[str, ...], preset: str, decision: str | None,
+             robust: str | None, score: str | None, tracking: bool | None) -> tuple[Any, Any]:
+    """The scenarios and the problem spec of the options (tuning.problem_spec.make_spec)."""
+    from coland.harness.scenario import load_scenario
+    from coland.tuning.problem_spec import PRESETS, ProblemError, make_spec
+
+    p = PRESETS[preset]
+    scs = [load_scenario(s) for s in (scenarios or p["scenarios"])]
+    opts = {"decision": decision, "robust": robust, "score": score, "tracking": tracking}
+    kw = {k: (p[k] if v is None else v) for k, v in opts.items()}
+    try:
+        return scs, make_spec(scs, **kw)
+    except ProblemError as exc:
+        raise Fail(f"--problem {preset}: {exc}") from None
 
 
 def _given(name: str) -> bool:
@@ -225,6 +274,11 @@ _PARETO_METHODS = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")  # d
               show_default=True, help="Order in which the front is tried (with --choose).")
 @click.option("--weights", nargs=2, type=float, default=(0.5, 0.5), show_default=True,
               callback=finite, help="J1, J2 weights of pseudo-weights and asf.")
+@click.option("--gate/--no-gate", "gate", default=None,
+              show_default="on for runs of an issue-13 problem, off for the paper's",
+              help="With --choose: a candidate must also be no worse than the hand-tuned "
+                   "vector on scenario1 and scenario2 (whole-flight tracking lag, landing "
+                   "together, Table 2's total violation, no oscillation; coland.tuning.gate).")
 @click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Parameter file to write with --choose (default: DIR/chosen_params.json).")
 @click.option("--no-runs", is_flag=True,
@@ -235,7 +289,7 @@ _PARETO_METHODS = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")  # d
               help="Show the progress bar (default: only when stderr is a terminal).")
 def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float, float],
                out: Path | None, no_runs: bool, workers: int | None,
-               progress: bool | None) -> None:
+               progress: bool | None, gate: bool | None = None) -> None:
     """Print the Pareto front of the optimisation in DIR and draw DIR/pareto.png (Figure 2).
 
     The front is recomputed from history.csv (non-dominated feasible evaluations). With
@@ -251,7 +305,7 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     """
     from coland.plots.pareto import pareto_figure
     from coland.plots.style import save_figure
-    from coland.tuning.decision import DecisionError, choose, front_table, load_run, write_choice
+    from coland.tuning.decision import DecisionError, front_table, load_run, write_choice
     from coland.tuning.evaluation import F_FAIL
     from coland.tuning.history import NO_FEASIBLE
 
@@ -259,9 +313,12 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
         raise Fail("--out: only with --choose")
     if workers is not None and workers < 1:
         raise Fail(f"--workers: expected an integer >= 1, got {workers}")
+    if gate is not None and not do_choose:
+        raise Fail("--gate: only with --choose")
     try:
         run = load_run(opt_dir)
-        decision = choose(run, method=method, weights=weights) if do_choose else None
+        use_gate = ("problem" in run.state) if gate is None else gate
+        decision = _decide(run, method, weights, use_gate) if do_choose else None
     except DecisionError as exc:
         raise Fail(str(exc)) from None
     for note in run.notes:
@@ -277,7 +334,7 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
         title = (f"{opt_dir.name}: no feasible evaluation (star: least-violating)"
                  if decision is not None and decision.fallback == NO_FEASIBLE else "")
         save_figure(pareto_figure(run.history, run.front, chosen, title=title,
-                                 fail_value=F_FAIL), png, dpi=150)
+                                 fail_value=F_FAIL, hv=_hv_series(run.history)), png, dpi=150)
     except OSError as exc:
         raise Fail(f"{png}: cannot write: {exc}") from None
     click.echo(f"wrote {png}")
@@ -297,6 +354,7 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     path = out if out is not None else opt_dir / "chosen_params.json"
     command = " ".join(["coland pareto", str(opt_dir), "--choose", "--method", method,
                         "--weights", *(f"{w:g}" for w in weights),
+                        "--gate" if decision.gate is not None else "--no-gate",
                         *(["--out", str(out)] if out is not None else [])])
     try:
         write_choice(path, run, decision, command)
@@ -308,6 +366,27 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
                + (f", fallback {decision.fallback}" if decision.fallback else ""))
     click.echo(f"wrote {path}")
 
+
+
+def _decide(run: Any, method: str, weights: tuple[float, float], gate: bool) -> Any:
+    """tuning.decision.choose, with the no-regression gate (tuning.gate) when asked."""
+    from coland.tuning.decision import choose
+    from coland.tuning.gate import gate_scenarios, gated_check
+    from coland.tuning.history import x_columns
+
+    if not gate:
+        return choose(run, method=method, weights=weights)
+    check, ref = gated_check(gate_scenarios(), len(x_columns(run.history)))
+    decision = choose(run, method=method, weights=weights, check=check)
+    decision.gate = ref
+    return decision
+
+
+def _hv_series(history: Any) -> Any:
+    """The hypervolume per generation of an issue-13 history (None without the column)."""
+    if "hv" not in history.columns:
+        return None
+    return history.groupby("generation")["hv"].last()
 
 
 def _show(progress: bool | None) -> bool:

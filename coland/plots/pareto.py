@@ -32,7 +32,8 @@ def _limits(ax: Axes, vals: np.ndarray, log: bool, axis: str) -> None:
 
 def pareto_figure(history_df: pd.DataFrame, pareto_df: pd.DataFrame,
                   chosen: pd.Series | tuple[float, float] | None = None,
-                  title: str = "", fail_value: float = float("inf")) -> Figure:
+                  title: str = "", fail_value: float = float("inf"),
+                  hv: pd.Series | None = None) -> Figure:
     """J1 against J2 of every evaluation, the front highlighted, the chosen point marked.
 
     Feasible evaluations are blue dots, infeasible ones (flown, Table 2 violated) grey crosses;
@@ -49,6 +50,8 @@ def pareto_figure(history_df: pd.DataFrame, pareto_df: pd.DataFrame,
         chosen: The chosen row (with ``F_J1``/``F_J2``, optionally ``eval``) or (J1, J2).
         title: Figure title (default: "Pareto front: N evaluations").
         fail_value: J1/J2 at or above this mark a failed flight.
+        hv: Hypervolume per generation (index: generation; history's ``hv`` column), drawn
+            as an inset in the upper right corner; None or empty: no inset.
     """
     h = history_df
     j1, j2 = h["F_J1"].to_numpy(float), h["F_J2"].to_numpy(float)
@@ -99,4 +102,17 @@ def pareto_figure(history_df: pd.DataFrame, pareto_df: pd.DataFrame,
     ax.grid(True, which="minor", lw=0.3, alpha=0.35)
     layout(fig, [[ax]], [3.6], legend=ax.get_legend_handles_labels()[0],
            legend_in_axes="outside right")
+    if hv is not None and len(hv):
+        _hv_inset(ax, hv)
     return fig
+
+
+def _hv_inset(ax: Axes, hv: pd.Series) -> None:
+    """Hypervolume per generation, inset in the upper right corner of ``ax``."""
+    ins = ax.inset_axes((0.60, 0.60, 0.37, 0.35), gid="hypervolume")
+    gens = np.asarray(hv.index, dtype=float)
+    ins.plot(gens, hv.to_numpy(float), marker="o", ms=2.5, lw=0.9, color="tab:green")
+    ins.set_title("hypervolume", fontsize=FONT_PT - 1, pad=2)
+    ins.set_xlabel("generation", fontsize=FONT_PT - 2, labelpad=1)
+    ins.tick_params(labelsize=FONT_PT - 2, pad=1)
+    ins.grid(True, lw=0.3, alpha=0.5)

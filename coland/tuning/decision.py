@@ -72,6 +72,7 @@ from coland.tuning.oscillation import (
     OscillationCriteria,
     check_candidate,
 )
+from coland.tuning.problem_spec import decision_of, with_extras
 
 METHODS: tuple[str, ...] = ("lowest-cost", "pseudo-weights", "high-tradeoff", "asf")
 """Orderings of the front (see the module doc); ``lowest-cost`` is the paper's rule."""
@@ -126,16 +127,31 @@ class Decision:
     criteria: OscillationCriteria
     fallback: str | None = None
     notes: list[str] = field(default_factory=list)
+    gate: dict[str, Any] | None = None
 
     @property
     def x(self) -> np.ndarray:
-        """The decision vector (spec order)."""
-        return self.row[list(X_COLUMNS)].to_numpy(dtype=float)
+        """The decision vector (spec order, then an extended subset's scenario fields)."""
+        return self.row[_x_names(self.row)].to_numpy(dtype=float)
 
     @property
     def eval(self) -> int:
         """The chosen evaluation's index in the history."""
         return int(self.row["eval"])
+
+
+def _x_names(row: pd.Series) -> list[str]:
+    return [c for c in row.index if str(c).startswith("x_")]
+
+
+def default_check(x: np.ndarray, scenarios: Sequence[Scenario], eval_index: int,
+                  criteria: OscillationCriteria) -> CandidateCheck:
+    """:func:`.oscillation.check_candidate`, with an extended vector's scenario fields."""
+    x = np.asarray(x, dtype=float)
+    if len(x) > len(X_COLUMNS):
+        sp = decision_of(len(x))
+        scenarios = [with_extras(sc, sp, x) for sc in scenarios]
+    return check_candidate(x[:len(X_COLUMNS)], scenarios, eval_index, criteria)
 
 
 # --- reading the folder -----------------------------------------------------------------------
@@ -274,7 +290,9 @@ def choose(run: OptimisationRun, method: str = "lowest-cost",
     Raises:
         DecisionError: Bad method/weights, or no scenarios to fly.
     """
-    check_fn = check_candidate if check is None else check
+    check_fn = default_check if check is None else check
+    problem = run.state.get("problem") if isinstance(run.state.get("problem"), dict) else {}
+    robust = bool(problem.get("samples"))
     wt = (float(weights[0]), float(weights[1])) if len(weights) == 2 else tuple(weights)
     order, notes = rank_front(run.front, method, weights)
     if len(run.front) == 0:
@@ -291,10 +309,10 @@ def choose(run: OptimisationRun, method: str = "lowest-cost",
     checks: list[CandidateCheck] = []
     for pos in order:
         row = run.front.iloc[int(pos)]
-        x = row[list(X_COLUMNS)].to_numpy(dtype=float)
+        x = row[_x_names(row)].to_numpy(dtype=float)
         ck = check_fn(x, scs, int(row["eval"]), criteria)
         checks.append(ck)
-        if ck.landed and not ck.error:
+        if ck.landed and not ck.error and not robust:  # robust F is not the nominal sum
             recorded = row[list(F_COLUMNS)].to_numpy(float)
             flown = np.array([ck.J1, ck.J2])
             if not np.allclose(recorded, flown, rtol=1e-9, atol=1e-12):
@@ -364,10 +382,37 @@ def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[s
         "fallback": decision.fallback,
         "notes": list(run.notes) + list(decision.notes),
         "candidates_checked": [c.summary() for c in decision.checks],
+        **_problem_provenance(run, decision),
         "front_size": len(run.front),
         "coland_version": __version__,
         "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+
+
+def _problem_provenance(run: OptimisationRun, decision: Decision) -> dict[str, Any]:
+    """What an issue-13 run was tuned on, the extended vector's scenario fields and the gate
+    (empty for a paper run without the gate: its provenance keeps its old keys)."""
+    out: dict[str, Any] = {}
+    p = run.state.get("problem")
+    if isinstance(p, dict):
+        ref = p.get("reference") or {}
+        out["problem"] = {k: p.get(k) for k in ("decision", "robust", "score", "tracking",
+                                                "tracking_slack")}
+        out["problem"]["n_samples"] = len(p.get("samples") or [])
+        out["problem"]["hand_tuned_reference"] = {k: ref.get(k) for k in ("F", "ise_h",
+                                                                          "landed")}
+    x = decision.x
+    if len(x) > len(X_COLUMNS):
+        sp = decision_of(len(x))
+        out["scenario_fields"] = {".".join(v.path): float(val)
+                                  for v, val in zip(sp.extras, x[len(X_COLUMNS):],
+                                                    strict=True)}
+    if decision.gate is not None:
+        out["hand_tuned_gate"] = decision.gate
+        out["rule"] = ("lowest J1+J2 (in the method's order) whose flights land without "
+                       "oscillation near the ground and pass the no-regression gate against "
+                       "the hand-tuned vector (coland.tuning.gate)")
+    return out
 
 
 def _code_version() -> str:
@@ -388,7 +433,7 @@ def write_choice(path: str | Path, run: OptimisationRun, decision: Decision,
                  command: str) -> dict[str, Any]:
     """Write the chosen vector as a parameter file; return its provenance."""
     prov = provenance(run, decision, command)
-    save_params(path, decision.x, prov)
+    save_params(path, decision.x[:len(X_COLUMNS)], prov)
     return prov
 
 

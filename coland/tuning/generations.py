@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from pymoo.algorithms.moo.nsga2 import NSGA2
 
@@ -24,9 +25,11 @@ from coland.tuning.history import (
     STATE,
     append_history,
     history_frame,
+    hypervolume,
     read_history,
 )
 from coland.tuning.problem import population_evaluations
+from coland.tuning.problem_spec import PAPER
 from coland.tuning.runs import Writer, WriteReport, eval_jobs
 
 
@@ -57,7 +60,11 @@ def run_generations(algorithm: NSGA2, executor: Executor, folder: Path, state: d
                 jobs = eval_jobs(folder, state["n_eval"], [e.x for e in evals])
                 eval_runs.members.extend(j.eval for j in jobs)
                 writer.write(jobs, eval_runs)
-            rows = history_frame(done, state["n_eval"], evals)
+            problem = getattr(algorithm.problem, "spec", PAPER)
+            hv = None
+            if not problem.is_paper:
+                hv = stats.hypervolume(evals, (problem.reference or {}).get("F"))
+            rows = history_frame(done, state["n_eval"], evals, problem, hv)
             append_history(rows, folder / HISTORY)
             state["n_eval"] += len(evals)
             state["generations_done"] = done
@@ -76,7 +83,9 @@ def run_generations(algorithm: NSGA2, executor: Executor, folder: Path, state: d
 def _evaluated(algorithm: NSGA2, n: int) -> list[Any]:
     """The ``n`` evaluations of the step just made: its offspring, in evaluation order."""
     off = algorithm.off
-    evals = population_evaluations(off) if n and off is not None and len(off) else []
+    problem = getattr(algorithm.problem, "spec", PAPER)
+    evals = (population_evaluations(off, problem) if n and off is not None and len(off)
+             else [])
     if len(evals) != n:  # pymoo skipped (or added) an individual: the history would be wrong
         raise RuntimeError(f"generation {algorithm.n_iter - 1}: pymoo evaluated {n} "
                            f"individual(s), {len(evals)} offspring")
@@ -90,6 +99,7 @@ class _Stats:
         self.n = 0
         self.n_feasible = 0
         self.best = [math.inf, math.inf]
+        self.front = np.empty((0, len(F_COLUMNS)))
 
     @classmethod
     def from_history(cls, path: Path) -> _Stats:
@@ -105,6 +115,26 @@ class _Stats:
         for k, c in enumerate(F_COLUMNS):
             if len(feas):
                 self.best[k] = min(self.best[k], float(feas[c].min()))
+        self._add_front(feas[list(F_COLUMNS)].to_numpy(float))
+
+    def _add_front(self, F: np.ndarray) -> None:
+        """Keep the non-dominated feasible F seen so far (all of them suffice for HV)."""
+        if len(F):
+            from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+            allF = np.vstack([self.front, F])
+            idx = NonDominatedSorting().do(allF, only_non_dominated_front=True)
+            self.front = allF[np.sort(idx)]
+
+    def hypervolume(self, evals: list[Any], F_ref: Any) -> float | None:
+        """The hypervolume after adding this generation's feasible evaluations (None without a
+        reference F): the front's HV, normalised by the reference (history.hypervolume)."""
+        if F_ref is None:
+            return None
+        F = np.array([e.F for e in evals if e.feasible], dtype=float).reshape(-1,
+                                                                              len(F_COLUMNS))
+        allF = np.vstack([self.front, F])
+        return hypervolume(allF, F_ref)
 
     def postfix(self, rate: float) -> str:
         share = self.n_feasible / self.n if self.n else 0.0

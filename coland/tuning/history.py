@@ -22,6 +22,7 @@ sorted by J1; when nothing is feasible, :func:`least_violating` is the stand-in 
 from __future__ import annotations
 
 import csv
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,6 +36,7 @@ from coland.analysis import requirements as cons
 from coland.controllers.fuzzy import spec
 from coland.records.files import write_bytes_atomic, write_text_atomic
 from coland.tuning.evaluation import OBJECTIVES, Evaluation
+from coland.tuning.problem_spec import HV_REF_POINT, PAPER, ProblemSpec
 
 HISTORY = "history.csv"
 PARETO = "pareto.csv"
@@ -50,23 +52,70 @@ REPRODUCIBLE_COLUMNS = tuple(c for c in HISTORY_COLUMNS if c != "wall_s")
 """The history columns that are identical whatever the backend, the number of workers, an
 interruption or the telemetry setting (all but the wall time)."""
 
+HV_COLUMN = "hv"
+"""Hypervolume of the feasible front so far (issue-13 problems only; :mod:`.problem_spec`)."""
+
+
+def history_columns(problem: ProblemSpec = PAPER) -> tuple[str, ...]:
+    """The history columns of a run of ``problem``: :data:`HISTORY_COLUMNS` for the paper's
+    problem; else its x names, G and raw columns of the extra constraints, and ``hv``."""
+    if problem.is_paper:
+        return HISTORY_COLUMNS
+    g = (*G_COLUMNS, *(f"G_{n}" for n in problem.extra_constraints))
+    raw = (*RAW_COLUMNS, "raw_ise_h", "raw_landed")
+    return ("generation", "eval", *(f"x_{n}" for n in problem.names), *F_COLUMNS, *g, *raw,
+            "feasible", "reason", HV_COLUMN, "wall_s")
+
+
+def x_columns(df: pd.DataFrame) -> list[str]:
+    """The decision columns of a history frame, in x order."""
+    return [c for c in df.columns if c.startswith("x_")]
+
+
+def g_columns(df: pd.DataFrame) -> list[str]:
+    """The constraint columns of a history frame."""
+    return [c for c in df.columns if c.startswith("G_")]
+
+
+def hypervolume(F: np.ndarray, F_ref: Sequence[float]) -> float:
+    """pymoo's hypervolume of the points ``F`` (feasible, n × 2) normalised by ``F_ref`` (the
+    hand-tuned vector's F), reference point :data:`.problem_spec.HV_REF_POINT`; 0 for none."""
+    from pymoo.indicators.hv import HV
+
+    F = np.atleast_2d(np.asarray(F, dtype=float))
+    if F.size == 0:
+        return 0.0
+    Fn = F / np.asarray(F_ref, dtype=float)
+    Fn = Fn[np.all(Fn < np.asarray(HV_REF_POINT), axis=1)]
+    if not len(Fn):
+        return 0.0
+    return float(HV(ref_point=np.asarray(HV_REF_POINT, dtype=float))(Fn))
+
+
 NO_FEASIBLE = "no-feasible"
 """The fallback when the front is empty: the least-violating evaluation stands in."""
 
 
-def history_frame(generation: int, first_eval: int, evals: Sequence[Evaluation]
-                  ) -> pd.DataFrame:
-    """History rows (:data:`HISTORY_COLUMNS`) of one generation's evaluations, in order."""
+def history_frame(generation: int, first_eval: int, evals: Sequence[Evaluation],
+                  problem: ProblemSpec = PAPER, hv: float | None = None) -> pd.DataFrame:
+    """History rows (:func:`history_columns`) of one generation's evaluations, in order;
+    ``hv`` (issue-13 problems) is the generation's hypervolume, on each of its rows."""
+    cols = history_columns(problem)
+    xc = [c for c in cols if c.startswith("x_")]
+    gc = [c for c in cols if c.startswith("G_")]
+    rc = [c for c in cols if c.startswith("raw_")]
     recs = []
     for k, e in enumerate(evals):
         rec: dict[str, Any] = {"generation": generation, "eval": first_eval + k}
-        rec.update(zip(X_COLUMNS, map(float, e.x), strict=True))
+        rec.update(zip(xc, map(float, e.x), strict=True))
         rec.update(zip(F_COLUMNS, map(float, e.F), strict=True))
-        rec.update(zip(G_COLUMNS, map(float, e.G), strict=True))
-        rec.update(zip(RAW_COLUMNS, (float(e.raw[n]) for n in cons.NAMES), strict=True))
+        rec.update(zip(gc, map(float, e.G), strict=True))
+        rec.update(zip(rc, (float(e.raw.get(n[4:], np.nan)) for n in rc), strict=True))
         rec.update(feasible=bool(e.feasible), reason=e.reason, wall_s=float(e.wall_s))
+        if not problem.is_paper:
+            rec[HV_COLUMN] = math.nan if hv is None else float(hv)
         recs.append(rec)
-    return pd.DataFrame(recs, columns=list(HISTORY_COLUMNS))
+    return pd.DataFrame(recs, columns=list(cols))
 
 
 def read_history(path: str | Path) -> pd.DataFrame:
@@ -176,7 +225,7 @@ def truncate_history(path: str | Path, generations: int, n_eval: int | None = No
 def pareto_front(history: pd.DataFrame) -> pd.DataFrame:
     """The non-dominated feasible rows of ``history`` (first evaluation of equal x), by J1."""
     feas = history[history["feasible"].astype(bool)]
-    feas = feas.drop_duplicates(subset=list(X_COLUMNS), keep="first")
+    feas = feas.drop_duplicates(subset=x_columns(history), keep="first")
     if feas.empty:
         return feas.reset_index(drop=True)
     F = feas[list(F_COLUMNS)].to_numpy(float)
@@ -192,20 +241,21 @@ def cost(df: pd.DataFrame) -> np.ndarray:
 
 def constraint_violation(row: pd.Series) -> float:
     """Σ max(0, G) of one history row."""
-    g = row[list(G_COLUMNS)].to_numpy(float)
+    g = row[[c for c in row.index if str(c).startswith("G_")]].to_numpy(float)
     return float(np.sum(np.maximum(g, 0.0)))
 
 
 def least_violating(history: pd.DataFrame) -> pd.Series:
     """The evaluation of smallest Σ max(0, G) (NaN counts as infinite), then lowest cost, then
     first."""
-    G = history[list(G_COLUMNS)].to_numpy(float)
+    G = history[g_columns(history)].to_numpy(float)
     cv = np.where(np.isnan(G), np.inf, np.maximum(G, 0.0)).sum(axis=1)
     order = np.lexsort((history["eval"].to_numpy(float), cost(history), cv))
     return history.iloc[int(order[0])]
 
 
-__all__ = ["F_COLUMNS", "G_COLUMNS", "HISTORY", "HISTORY_COLUMNS", "NO_FEASIBLE", "PARETO",
+__all__ = ["F_COLUMNS", "G_COLUMNS", "HISTORY", "HISTORY_COLUMNS", "HV_COLUMN", "NO_FEASIBLE",
+           "g_columns", "history_columns", "hypervolume", "x_columns", "PARETO",
            "RAW_COLUMNS", "REPRODUCIBLE_COLUMNS", "STATE", "X_COLUMNS", "append_history",
            "constraint_violation", "cost", "count_rows", "history_frame", "least_violating",
            "pareto_front", "read_history", "truncate_history", "write_table"]

@@ -56,6 +56,7 @@ that dies is retried once, then its evaluation is infeasible "worker died (twice
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 from collections.abc import Sequence
@@ -88,6 +89,8 @@ from coland.tuning.history import (
     write_table,
 )
 from coland.tuning.problem import LandingProblem
+from coland.tuning.problem_spec import PAPER, ProblemSpec, from_json, hand_tuned_x
+from coland.tuning.robust import measure_reference
 from coland.tuning.runs import (
     DEFAULT_TELEMETRY,
     EVALS_DIR,
@@ -120,7 +123,7 @@ class OptimizeResult:
 def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path, *,
              workers: int | None = None, dask: str | None = None,
              executor: Executor | None = None, progress: bool = True,
-             telemetry: str = "pareto") -> OptimizeResult:
+             telemetry: str = "pareto", problem: ProblemSpec | None = None) -> OptimizeResult:
     """Run NSGA-II for ``settings.n_gen`` generations into the new folder ``out``.
 
     Args:
@@ -137,6 +140,11 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
         telemetry: Run folders to write (:data:`.runs.TELEMETRY_MODES`): ``"pareto"`` (the
             Pareto members' at the end), ``"all"`` (every evaluation's too, as it is made) or
             ``"none"``. Kept in ``optimize.json`` for :func:`resume`; no effect on the history.
+        problem: What is optimised (:mod:`.problem_spec`, e.g. from
+            :func:`.problem_spec.make_spec`); None: the paper's problem. Unless it is the
+            paper's, the hand-tuned vector is flown first on its set (in this process) and its
+            values recorded as ``problem.reference`` in ``optimize.json`` (the tracking bound,
+            the robust landings, the hypervolume's normalisation).
 
     Raises:
         OptimizeError: Invalid settings, workers, telemetry or folder; a Dask scheduler that
@@ -152,8 +160,14 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
     folder = Path(out)
     check_out(folder)
     records = [sc.to_dict() for sc in scenarios]
+    sp = PAPER if problem is None else problem
     try:
-        problem = LandingProblem(_scenarios(records, "scenarios"))
+        nominal = _scenarios(records, "scenarios")
+        sp = sp.check()
+        if not sp.is_paper and sp.reference is None:
+            ref = measure_reference(nominal, sp, hand_tuned_x(sp, nominal[0]))
+            sp = dataclasses.replace(sp, reference=ref)
+        lp = LandingProblem(nominal, problem=sp)
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
     ex, owned = _executor(workers, dask, executor)
@@ -169,10 +183,11 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
             ex.close()
         raise
     algorithm = make_algorithm(settings)
-    algorithm.setup(problem, termination=MaximumGenerationTermination(settings.n_gen),
+    algorithm.setup(lp, termination=MaximumGenerationTermination(settings.n_gen),
                     seed=settings.seed)
     state = {"format": FORMAT, "version": VERSION, "settings": asdict(settings),
              "seed": settings.seed, "scenarios": records,
+             **({} if sp.is_paper else {"problem": sp.to_json()}),
              "versions": _versions(), "created_utc": _now(),
              "target_generations": settings.n_gen, "generations_done": 0, "n_eval": 0,
              "finished": False, "telemetry": telemetry,
@@ -310,7 +325,9 @@ def load_algorithm(folder: str | Path) -> tuple[dict[str, Any], NSGA2, int]:
     except (TypeError, OptimizeError) as exc:
         raise OptimizeError(f"{st}: settings: {exc}") from None
     try:
-        problem = LandingProblem(_scenarios(state["scenarios"], f"{st}: scenarios"))
+        sp = from_json(state.get("problem"), f"{st}: problem")
+        problem = LandingProblem(_scenarios(state["scenarios"], f"{st}: scenarios"),
+                                 problem=sp)
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
     algorithm = make_algorithm(settings)

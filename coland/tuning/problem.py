@@ -31,7 +31,6 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from coland.analysis import requirements as cons
-from coland.controllers.fuzzy import spec
 from coland.harness.scenario import Scenario
 from coland.tuning.evaluation import (
     F_FAIL,  # re-exported: the failure value's documented home before evaluation.py
@@ -40,6 +39,8 @@ from coland.tuning.evaluation import (
     FlyScenarios,
 )
 from coland.tuning.executors import Executor, InProcessExecutor
+from coland.tuning.problem_spec import PAPER, ProblemSpec
+from coland.tuning.robust import FlySpec
 
 OUT_KEYS: tuple[str, ...] = ("raw", "reason", "wall_s")
 """The keys :meth:`LandingProblem._evaluate` sets in pymoo's ``out`` besides F and G."""
@@ -58,20 +59,30 @@ class LandingProblem(Problem):
             (:attr:`executor`) and is not pickled.
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], executor: Executor | None = None) -> None:
+    def __init__(self, scenarios: Sequence[Scenario], executor: Executor | None = None,
+                 problem: ProblemSpec = PAPER) -> None:
         scs = tuple(scenarios)
         if not scs:
             raise ValueError("LandingProblem: expected at least one scenario, got none")
-        super().__init__(n_var=len(spec.VARIABLES), n_obj=len(OBJECTIVES),
-                         n_ieq_constr=cons.N_CONSTR, xl=spec.LOWER.copy(), xu=spec.UPPER.copy(),
-                         vtype=float)
+        n_g = cons.N_CONSTR + len(problem.extra_constraints)
+        super().__init__(n_var=len(problem.names), n_obj=len(OBJECTIVES), n_ieq_constr=n_g,
+                         xl=problem.lower, xu=problem.upper, vtype=float)
         self.scenarios = scs
+        self.spec = problem
         self.executor: Executor = InProcessExecutor() if executor is None else executor
 
+    def task(self) -> Any:
+        """What the executor maps over the rows: the paper's evaluation, or the spec's."""
+        spec_ = getattr(self, "spec", PAPER)
+        if spec_.is_paper:
+            return FlyScenarios(self.scenarios)
+        return FlySpec(self.scenarios, spec_)
+
     def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
-        """Evaluate every row of X (n × 10) on the executor; F, G and :data:`OUT_KEYS`."""
+        """Evaluate every row of X (n × n_var) on the executor; F, G and :data:`OUT_KEYS`."""
         rows = [np.asarray(r, dtype=float) for r in np.atleast_2d(X)]
-        out.update(out_values(self.executor.map(FlyScenarios(self.scenarios), rows)))
+        out.update(out_values(self.executor.map(self.task(), rows),
+                              getattr(self, "spec", PAPER)))
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickled state without the executor (see the module doc)."""
@@ -88,34 +99,50 @@ class LandingProblem(Problem):
         self.executor = InProcessExecutor()
 
 
-def out_values(evals: Sequence[Evaluation]) -> dict[str, np.ndarray]:
+def raw_names(problem: ProblemSpec = PAPER) -> tuple[str, ...]:
+    """The raw values an evaluation of ``problem`` reports (Table 2's, then the spec's)."""
+    return cons.NAMES if problem.is_paper else (*cons.NAMES, "ise_h", "landed")
+
+
+def _padded_g(e: Evaluation, n_g: int) -> np.ndarray:
+    """G of ``e`` with ``n_g`` columns: a died evaluation (Table 2's only) fails the rest."""
+    g = np.asarray(e.G, dtype=float)
+    return g if len(g) == n_g else np.concatenate([g, np.full(n_g - len(g), cons.G_FAIL)])
+
+
+def out_values(evals: Sequence[Evaluation], problem: ProblemSpec = PAPER
+               ) -> dict[str, np.ndarray]:
     """pymoo ``out`` entries of the evaluations, in row order: F, G and :data:`OUT_KEYS`."""
     n = len(evals)
+    n_g = cons.N_CONSTR + len(problem.extra_constraints)
+    names = raw_names(problem)
     return {"F": np.array([e.F for e in evals], dtype=float).reshape(n, len(OBJECTIVES)),
-            "G": np.array([e.G for e in evals], dtype=float).reshape(n, cons.N_CONSTR),
-            "raw": np.array([[e.raw[k] for k in cons.NAMES] for e in evals],
-                            dtype=float).reshape(n, cons.N_CONSTR),
+            "G": np.array([_padded_g(e, n_g) for e in evals], dtype=float).reshape(n, n_g),
+            "raw": np.array([[e.raw.get(k, np.nan) for k in names] for e in evals],
+                            dtype=float).reshape(n, len(names)),
             # object, not str: pymoo tries float64 on every value and keeps what fails
             "reason": np.array([e.reason for e in evals], dtype=object),
             "wall_s": np.array([e.wall_s for e in evals], dtype=float)}
 
 
-def evaluations(X: np.ndarray, values: Mapping[str, Any]) -> list[Evaluation]:
+def evaluations(X: np.ndarray, values: Mapping[str, Any], problem: ProblemSpec = PAPER
+                ) -> list[Evaluation]:
     """The evaluations of the rows of ``X`` from what :meth:`LandingProblem._evaluate` put in
     ``out`` (pymoo's returned dictionary, or an evaluated population's values)."""
     X = np.atleast_2d(np.asarray(X, dtype=float))
     F, G, raw = (np.atleast_2d(np.asarray(values[k], dtype=float)) for k in ("F", "G", "raw"))
+    names = raw_names(problem)
     return [Evaluation(x=X[i].copy(), F=F[i].copy(), G=G[i].copy(),
-                       raw=dict(zip(cons.NAMES, map(float, raw[i]), strict=True)),
+                       raw=dict(zip(names, map(float, raw[i]), strict=True)),
                        reason=str(values["reason"][i]), wall_s=float(values["wall_s"][i]))
             for i in range(len(X))]
 
 
-def population_evaluations(pop: Any) -> list[Evaluation]:
+def population_evaluations(pop: Any, problem: ProblemSpec = PAPER) -> list[Evaluation]:
     """The evaluations of an evaluated pymoo population (e.g. ``algorithm.off``), in order."""
     keys = ("F", "G", *OUT_KEYS)
-    return evaluations(pop.get("X"), dict(zip(keys, pop.get(*keys), strict=True)))
+    return evaluations(pop.get("X"), dict(zip(keys, pop.get(*keys), strict=True)), problem)
 
 
 __all__ = ["F_FAIL", "OUT_KEYS", "LandingProblem", "evaluations", "out_values",
-           "population_evaluations"]
+           "population_evaluations", "raw_names"]

@@ -53,11 +53,13 @@ import numpy as np
 import pandas as pd
 
 from coland.api import run_scenario
+from coland.controllers.fuzzy import spec
 from coland.harness.scenario import Scenario
 from coland.harness.simulator import Fleet
 from coland.records.rundir import PARTIAL_SUFFIX, RunDir, partial_path
 from coland.tuning.executors import SpawnPool, check_workers
-from coland.tuning.history import NO_FEASIBLE, X_COLUMNS, least_violating, pareto_front
+from coland.tuning.history import NO_FEASIBLE, least_violating, pareto_front, x_columns
+from coland.tuning.problem_spec import decision_of, with_extras
 
 TELEMETRY_MODES: tuple[str, ...] = ("pareto", "all", "none")
 """``coland optimize --telemetry``: Pareto members at the end (default), every evaluation as
@@ -149,6 +151,8 @@ def _fly_one(sc: Scenario, x: np.ndarray, out: Path, src: Path | None) -> None:
         with RunDir(out) as rd:
             shutil.copytree(src, rd.path, dirs_exist_ok=True)
         return
+    if len(x) > len(spec.NAMES):  # an extended decision vector: its scenario fields too
+        sc, x = with_extras(sc, decision_of(len(x)), x), x[:len(spec.NAMES)]
     key = (sc.aircraft, len(sc.agents), sc.dt_s)
     if key not in _FLEETS:
         _FLEETS[key] = Fleet(*key)
@@ -307,7 +311,7 @@ def write_pareto_runs(folder: str | Path, history: pd.DataFrame,
     for _, r in rows.iterrows():
         ev = int(r["eval"])
         jobs.append(Job(eval=ev, final=root / f"{prefix}{eval_dirname(ev)}",
-                        x=r[list(X_COLUMNS)].to_numpy(dtype=float),
+                        x=r[x_columns(history)].to_numpy(dtype=float),
                         source=d / EVALS_DIR / eval_dirname(ev)))
     report = WriteReport(root=root, members=[j.eval for j in jobs], fallback=fallback)
     if fallback == NO_FEASIBLE:

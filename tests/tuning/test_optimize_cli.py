@@ -300,12 +300,12 @@ def test_help_shows_every_default_and_the_cost_of_a_paper_scale_run(tmp_path):
         elif blocks:
             blocks[-1] += " " + ln.strip()
     options = [b for b in blocks if "--help" not in b]
-    assert len(options) == 14, blocks
+    assert len(options) == 19, blocks
     for b in options:
         assert "[default: " in b, b
     for shown in ("--pop INTEGER", "[default: 60]", "[default: 1000]", "[default: 15.0]",
-                  "[default: 0.1]", "[default: 0.9]", "[default: scenario1]",
-                  "[default: pareto]"):
+                  "[default: 0.1]", "[default: 0.9]", "[default: pareto]"):
         assert shown in res.stdout, shown
     text = " ".join(res.stdout.split())
+    assert "[default: (the --problem's: scenario1 (paper)" in text and "[default: paper]" in text
     assert "60 × 1000" in text and "bench/bench_tuning.py" in text and "2-core" in text
