@@ -19,6 +19,7 @@ from coland.controllers.fuzzy.config import FuzzyConfig
 from coland.controllers.fuzzy.moment import (
     ARM_M,
     SPAN_RAD,
+    TRIM_HOLD_M,
     TRIM_TIME_S,
     MomentAllocation,
     elevator_power,
@@ -138,6 +139,11 @@ def test_the_lost_elevator_trim_integrates_the_fis_moment_and_is_bounded():
         a.apply(U, B, X, R, np.zeros(1), 0.0, DT)
     assert a.bias[0] == pytest.approx(ARM_M * 80.0 * SPAN_RAD, rel=1e-12)
     assert U[0, sig.TVC] == SPAN_RAD
+    X[0, sig.H] = TRIM_HOLD_M - 1.0  # in the flare: the trim holds
+    held = a.bias[0]
+    B[2, 0] = -20.0
+    a.apply(U, B, X, R, np.zeros(1), 0.0, DT)
+    assert a.bias[0] == held
 
 
 def test_a_lost_elevator_moves_the_alpha_input_by_the_jam_lift():
@@ -274,8 +280,8 @@ def _braked(sc, allocation: str):
 def test_a_nose_up_hardover_lands_on_the_nozzle_with_the_brake_out():
     """Elevator hard-over to −20° (12 N·m nose up) at 300 m, detected after 0.1 s: with moment
     allocation and the managed brake (≈ 80 N, the nozzle's 20° is worth 22 N·m) the agent
-    lands below 1 m/s (0.19 measured; without the nozzle's moment trim it floated past the
-    flare's limit); the paper's angle allocation diverges in α."""
+    lands below 1 m/s (0.27 measured; without the nozzle's moment trim and the α shift it
+    floated past the flare's limit); the paper's angle allocation diverges in α."""
     from coland import simulate
 
     sc = load_scenario("scenario1").replace(
@@ -292,8 +298,8 @@ def test_a_nose_up_hardover_lands_on_the_nozzle_with_the_brake_out():
 
 def test_the_stuck_agent_lands_with_the_fleet():
     """scenario1, A2's elevator stuck at 300 m, managed brake: with moment allocation all three
-    land (A2 at 0.24 m/s, 2.2 s after the others, measured), the verdict passes; with angle
-    allocation A2 does not land."""
+    land within a second (A2 at 0.30 m/s, spread 0.13 s, measured; 2.0 s when the moment trim
+    integrated through the flare), the verdict passes; with angle allocation A2 does not land."""
     from coland import simulate
 
     sc = load_scenario("scenario1").replace(
@@ -302,7 +308,7 @@ def test_the_stuck_agent_lands_with_the_fleet():
     m = simulate(_braked(sc, "moment")).metrics
     assert m["fleet"]["landed_all"] and m["fleet"]["verdict"]["passed"]
     assert m["agents"]["A2"]["touchdown_sink_rate_mps"] < 1.0
-    assert m["fleet"]["touchdown_spread_s"] < 5.0
+    assert m["fleet"]["touchdown_spread_s"] <= 1.0
     assert simulate(_braked(sc, "angle")).metrics["agents"]["A2"]["termination"] != "landed"
 
 

@@ -43,11 +43,15 @@ input is then taken about that α (:func:`lost_inputs`); and the FIS have no int
 the jam model misses what the new equilibrium brings (Cm_α Δα ≈ 1.4 N·m), so the nozzle also
 integrates the FIS moment into a trim, bias += dt/τ · (M_T + M_δe Δδe_fis + M_δe k_q q), τ =
 :data:`TRIM_TIME_S` = 10 s (5× the short period's 2 s), bounded by what the nozzle can push
-(l T · 20°). Measured, fault at 300 m, managed brake, T_ref 80 N, nose-up (−20°) hard-over:
-without either a single agent holds a standing 3.4 m above the glide and floats past the
-flare's limit (missed approach); with the trim alone it lands at 0.19 m/s, but A2 of scenario2
-still floats; with both it lands at 0.20 m/s in scenario1 and scenario2 (4.2 and 5.1 s after
-the others). Stuck 0.24 m/s, zero 0.28 m/s (single agent). The speed brake's energy manager
+(l T · 20°), and held below :data:`TRIM_HOLD_M` = 30 m (the flare starts at 25 m, the
+coordination's ``flare_height_m`` default: its nose-up manoeuvre is not trim, and integrated
+it delays the touchdown; scenario3's spread, stuck / hard-over: 2.25 / 4.9 s integrating to
+the ground, 0.25 / 0.97 s held below 30 m, 0.38 / 1.79 s below 20 m, 0.22 / 1.07 s below 50 m).
+Measured, fault at 300 m, managed brake, T_ref 80 N, nose-up (−20°) hard-over: with neither
+correction a single agent holds a standing 3.4 m above the glide and floats past the flare's
+limit (missed approach); with both, A2 of scenario1 / scenario2 lands at 0.27 / 0.29 m/s, the
+fleet's spread 0.95 / 0.89 s (0.71 s unfaulted in scenario2); stuck 0.30 m/s, zero 0.33 m/s
+(single agent). The speed brake's energy manager
 must keep thrust up for the nozzle to have the authority (a +20° hard-over needs
 ≈ 32 N·m, which the nozzle gives only above ≈ 120 N).
 """
@@ -72,6 +76,7 @@ THRUST_MAX_N = 160.0  # thrust at throttle 1 (aircraft README §3, electric engi
 SPAN_RAD = math.radians(20.0)  # nozzle stops (aircraft XML: clipto ±0.349 rad)
 GLIDE_THRUST_N = 9.6  # 510 m glide trim thrust (aircraft README §3: 9.601 N)
 TRIM_TIME_S = 10.0  # elevator lost: time constant of the nozzle's moment trim (module note)
+TRIM_HOLD_M = 30.0  # elevator lost: below this height the moment trim is held (module note)
 _RHO0, _T0, _LAPSE, _EXP = 1.225, 288.15, 0.0065, 4.255876  # ISA troposphere, g0 M/(R L) − 1
 
 
@@ -108,7 +113,8 @@ def moment_apply(U: np.ndarray, B: np.ndarray, X: np.ndarray, R: np.ndarray,
         if lost[i] != 0.0:  # the nozzle takes all: FIS, damper, and the jammed surface's offset
             fis = moment + m_e * de
             reach = m_t * SPAN_RAD  # the trim winds no further than the nozzle can push
-            bias[i] = min(max(bias[i] + dt_s / TRIM_TIME_S * fis, -reach), reach)
+            if X[i, sig.H] > TRIM_HOLD_M:  # the flare's manoeuvre is not trim: held there
+                bias[i] = min(max(bias[i] + dt_s / TRIM_TIME_S * fis, -reach), reach)
             moment = fis + bias[i] - m_e * (jam[i] - R[i, sig.ELEV_TRIM])
             dt = moment / max(m_t, 1e-9)
             U[i, sig.TVC] = min(max(trim_t[i] + dt, -SPAN_RAD), SPAN_RAD)
