@@ -148,3 +148,42 @@ def test_robust_samples_count_landings_against_the_reference(low):
     sp = ProblemSpec(samples=(low.to_dict(), d), groups=(0, 0), reference={"landed": 2.0})
     e = evaluate_spec(spec.HAND_TUNED, [low], sp)
     assert e.raw["landed"] == 1.0 and e.G[-1] == 1.0 and "robust" in e.reason
+
+
+def test_same_x_same_evaluation_in_a_process_pool_and_in_process(low):
+    from coland.tuning.executors import InProcessExecutor, PoolExecutor
+    from coland.tuning.robust import FlySpec
+
+    d = low.to_dict()
+    d["faults"] = [{"agent": "A1", "actuator": "tvc", "kind": "zero", "at_time_s": 5.0}]
+    sp = ProblemSpec(decision="extended", tracking=True, samples=(d,), groups=(0,),
+                     reference={"ise_h": 1.0, "landed": 1.0})
+    rng = np.random.default_rng(3)
+    X = [sp.lower + rng.random(13) * (sp.upper - sp.lower) for _ in range(2)]
+    a = InProcessExecutor().map(FlySpec((low,), sp), X)
+    pool = PoolExecutor(2)
+    pool.start()
+    try:
+        b = pool.map(FlySpec((low,), sp), X)
+    finally:
+        pool.close()
+    for ea, eb in zip(a, b, strict=True):
+        assert ea.F.tobytes() == eb.F.tobytes() and ea.G.tobytes() == eb.G.tobytes()
+        assert ea.reason == eb.reason and ea.raw["ise_h"] == eb.raw["ise_h"]
+
+
+def test_the_pareto_figure_draws_the_hypervolume_per_generation_when_given():
+    import pandas as pd
+
+    from coland.plots.pareto import pareto_figure
+
+    h = pd.DataFrame({"F_J1": [3.0, 2.0, 1.0], "F_J2": [1.0, 2.0, 3.0],
+                      "feasible": [True, True, False], "generation": [1, 2, 2],
+                      "hv": [0.01, 0.03, 0.03]})
+    hv = h.groupby("generation")["hv"].last()
+    fig = pareto_figure(h, h[h["feasible"]], hv=hv)
+    insets = [a for ax in fig.axes for a in ax.child_axes if a.get_gid() == "hypervolume"]
+    assert len(insets) == 1
+    assert insets[0].lines[0].get_ydata().tolist() == [0.01, 0.03]
+    plain = pareto_figure(h, h[h["feasible"]])
+    assert not [a for ax in plain.axes for a in ax.child_axes]
