@@ -29,9 +29,13 @@ Modes (``[controller.energy] mode``):
   and α). Near full throttle (A2's consensus climb needs 146 N of the 160 N with the brake
   out) the brake comes in, so thrust keeps a margin; near idle (scenario 2 after the obstacle,
   when b₀ < b_max) it goes out, so the aircraft does not gain speed and lag its reference.
-* In the flare (height below ``hold_below_m``) the brake holds its command: a retraction there
-  would take drag away as the aircraft flares (float), a deployment would cost speed just when
-  the flare needs it.
+* In the flare (height below ``flare_height_m``) ``flare = "hold"`` (default) holds the
+  brake's command: a retraction there takes drag away as the aircraft flares (it floats), a
+  deployment costs speed just when the flare needs it. ``flare = "retract"`` brings it in at
+  ``rate_ps`` instead (thrust margin for a gust's speed loss near the ground). Measured in
+  still air, retract doubles the touchdown sink (0.30 → 0.59 m/s in scenario 1, 0.30 → 0.57
+  in scenario 2), scenario 1's J1 14.3 → 25.5 and nozzle share 28–33 % → 10–27 %: hold is the
+  default.
 
 Measured (shipped fuzzy controller, still air, b₀ = 1; scenario 1 / scenario 2, off → managed):
 all agents land both ways; touchdown spread 0.00 → 0.00 s / 0.71 → 0.72 s; J1 33.1 → 14.3 /
@@ -42,8 +46,16 @@ N·m/deg · q̄/q̄₅₁₀ · |δe − δe_trim|, M_T = 0.8 m · T · |sin δT
 0.48–0.88 / 0.00–0.65 → 0.38–0.88 (never saturated; the fixed brake saturates 1.4 s / 2.4–6.6 s);
 scenario 2's time at idle after the obstacle 20.5 s → 0 s, and its Table 2 h row (max |h − h_ref|
 in regulation, limit 0.5 m) 1.86 → 0.41 m (fixed brake: 1.29 m, set in A2's saturated climb).
-The flare hold changes nothing in still air (the throttle stays in the band below 25 m: 0.48–0.68,
-the brake at b₀); it is there so a gust's throttle swing in the flare does not move the drag.
+Holding or leaving the map on in the flare gives the same flight in still air (the throttle stays
+in the band below 25 m: 0.48–0.68, the brake at b₀).
+
+**Turbulence is open.** Eight samples of ``scenario1-turbulence`` (campaign seed 1, paired):
+off 7/8 land (one missed approach), managed 6/8 (sample 1: A2 crash on sink rate; sample 6:
+A1 diverges in α at 5 m, airspeed 43 → 34 m/s in 1.5 s at full throttle with the brake out),
+managed with ``flare = "retract"`` 7/8 (sample 6 still diverges), managed with the fuzzy
+allocator's moment allocation 6/8; max |α − α_trim| p95 8.9° off against 9.7–11.5° with the
+brake. Eight samples decide nothing (McNemar p = 1); a larger paired campaign is needed
+before the brake is the default in turbulence.
 
 The initial deployment (``initial_norm``) is what the harness trims with (throttle, elevator
 and α of the IC and of the trim schedule), so a run with the brake out from the start has no
@@ -65,6 +77,7 @@ from coland.controllers.config import choice, ranged
 from coland.controllers.jit import kernel
 
 MODES = ("off", "fixed", "managed")
+FLARE_LAWS = ("hold", "retract")
 
 
 @dataclass(frozen=True)
@@ -88,8 +101,10 @@ class EnergyConfig:
                                     doc="managed: lag of the brake behind its target [s]")
     rate_ps: float = ranged(0.25, 0.0, 10.0, lo_open=True,
                                doc="managed: greatest brake rate [1/s]")
-    hold_below_m: float = ranged(25.0, 0.0, 500.0,
-                                 doc="managed: below this height the brake holds (flare) [m]")
+    flare_height_m: float = ranged(25.0, 0.0, 500.0,
+                                   doc="managed: below this height the flare law applies [m]")
+    flare: str = choice("hold", FLARE_LAWS, doc="managed, below flare_height_m: hold the "
+                                                "brake, or retract it to min_norm at rate_ps")
 
     @property
     def initial_norm(self) -> float:
@@ -120,18 +135,21 @@ class EnergyConfig:
 
 
 _MANAGED = ("min_norm", "max_norm", "retract_throttle", "deploy_throttle", "time_constant_s",
-            "rate_ps", "hold_below_m")
+            "rate_ps", "flare_height_m", "flare")
 _DEFAULT = {f.name: f.default for f in dataclasses.fields(EnergyConfig)}
 
 
 @kernel
 def energy_kernel(X: np.ndarray, U: np.ndarray, b: np.ndarray, b0: float, lo: float, hi: float,
-                  u_lo: float, u_hi: float, tau: float, rate: float, hold_m: float,
-                  dt: float) -> None:
+                  u_lo: float, u_hi: float, tau: float, rate: float, flare_m: float,
+                  retract: bool, dt: float) -> None:
     """Managed law (module docstring): update every row's brake ``b`` and write it to ``U``."""
     for i in range(X.shape[0]):
         u = U[i, sig.THROTTLE]
-        if X[i, sig.H] >= hold_m:
+        if X[i, sig.H] < flare_m:
+            if retract:
+                b[i] = max(b[i] - rate * dt, lo)
+        else:
             target = b0
             if u > u_hi:
                 target = b0 - (b0 - lo) * min((u - u_hi) / (1.0 - u_hi), 1.0)
@@ -170,7 +188,8 @@ class EnergyManager:
             U[:, sig.SPEEDBRAKE] = self._b
             return
         energy_kernel(X, U, self._b, c.deploy_norm, c.min_norm, c.max_norm, c.deploy_throttle,
-                      c.retract_throttle, c.time_constant_s, c.rate_ps, c.hold_below_m, dt_s)
+                      c.retract_throttle, c.time_constant_s, c.rate_ps, c.flare_height_m,
+                      c.flare == "retract", dt_s)
 
     def telemetry(self) -> np.ndarray:
         """The brake command in force, one row per agent (column ``speedbrake_cmd``)."""

@@ -84,8 +84,23 @@ def test_managed_is_smooth_lag_and_rate_limit():
 def test_managed_holds_in_the_flare():
     c = MANAGED
     m = _manager(c, np.array([c.deploy_norm]))
-    b = _run(m, np.array([1.0]), 5.0, h_m=c.hold_below_m - 1.0)
+    b = _run(m, np.array([1.0]), 5.0, h_m=c.flare_height_m - 1.0)
     assert all(x[0] == c.deploy_norm for x in b)
+
+
+def test_managed_retracts_in_the_flare_when_asked():
+    c = dataclasses.replace(MANAGED, flare="retract")
+    m = _manager(c, np.array([c.deploy_norm]))
+    b = np.array([x[0] for x in _run(m, np.array([0.4]), 5.0, h_m=c.flare_height_m - 1.0)])
+    steps = np.diff(np.concatenate([[c.deploy_norm], b]))
+    n = round(c.deploy_norm / (c.rate_ps * DT))  # 96 ticks: 0.6 at 0.25/s is 2.4 s
+    # at the rate limit, no lag, until it is in (the last tick may carry rounding)
+    assert steps[:n - 1] == pytest.approx(np.full(n - 1, -c.rate_ps * DT), rel=1e-9)
+    assert b[n] == c.min_norm and b[-1] == c.min_norm
+    # the throttle plays no part there: at full throttle it retracts the same way
+    m2 = _manager(c, np.array([c.deploy_norm]))
+    b2 = np.array([x[0] for x in _run(m2, np.array([1.0]), 5.0, h_m=c.flare_height_m - 1.0)])
+    assert np.array_equal(b, b2)
 
 
 def test_fixed_holds_its_deployment_whatever_the_throttle():
@@ -123,6 +138,8 @@ def _with_energy(**energy) -> dict:
      "controller.energy.deploy_throttle", "below retract_throttle"),
     ({"mode": "fixed", "rate_ps": 0.5}, "controller.energy.rate_ps", "mode is 'fixed'"),
     ({"deploy_norm": 0.5}, "controller.energy.deploy_norm", "mode is 'off'"),
+    ({"mode": "fixed", "flare": "retract"}, "controller.energy.flare", "mode is 'fixed'"),
+    ({"mode": "managed", "flare": "drop"}, "controller.energy.flare", "must be one of"),
     ({"mode": "managed", "brake": 1}, "controller.energy.brake", "unknown key"),
 ])
 def test_bad_input_is_one_line_naming_the_field(energy, field, words):
