@@ -67,28 +67,30 @@ def variant(sc, name: str):
     return sc.replace(controller=c)
 
 
+GROUPS = (("JSBSim stepping", ("harness/period.py", "harness/fdm.py", "jsbsim")),
+          ("fuzzy engine/surface", ("fuzzy/engine.py", "fuzzy/surface.py")),
+          ("other controllers", ("controllers/",)),
+          ("telemetry", ("harness/telemetry.py", "records/")),
+          ("pandas/numpy", ("pandas", "numpy")))
+
+
 def profile_shares(fleet: Fleet, sc) -> dict[str, float]:
-    """Shares of the closed loop's profiled own time: JSBSim's run, controller steps, the
-    recorder (telemetry), the rest."""
+    """Shares of the closed loop's profiled own time by where it is spent (:data:`GROUPS`,
+    first match of the file name; JSBSim's run is C++ called from harness/period.py, so its
+    time is that function's own; the rest is the simulator's loop and Python)."""
     prof = cProfile.Profile()
     prof.enable()
     closed_loop(fleet, sc)
     prof.disable()
     st = pstats.Stats(prof).stats  # (file, line, fn) -> (cc, nc, tt, ct, callers)
     total = sum(v[2] for v in st.values())
-    shares = {"jsbsim run": 0.0, "controllers": 0.0, "telemetry": 0.0, "rest": 0.0}
+    out = {g: 0.0 for g, _ in GROUPS} | {"simulator loop + rest": 0.0}
     for (file, _, fn), v in st.items():
-        own = v[2] / total
-        if fn == "run" and "jsbsim" in str(file) or "FGFDMExec" in fn or fn == "<method 'run' " \
-                "of 'jsbsim._jsbsim.FGFDMExec' objects>":
-            shares["jsbsim run"] += own
-        elif "controllers" in file:
-            shares["controllers"] += own
-        elif "telemetry" in file or "recorder" in file:
-            shares["telemetry"] += own
-        else:
-            shares["rest"] += own
-    return shares
+        where = f"{file} {fn}"
+        group = next((g for g, keys in GROUPS if any(k in where for k in keys)),
+                     "simulator loop + rest")
+        out[group] += v[2] / total
+    return out
 
 
 def main() -> None:
@@ -140,7 +142,7 @@ def main() -> None:
         print("\nprofiled own-time shares of the closed loop (cProfile):")
         for n, s in scs.items():
             sh = profile_shares(fleet, s)
-            print(f"{n:>16} " + "  ".join(f"{k} {v:5.1%}" for k, v in sh.items()))
+            print(f"{n:>16} " + ", ".join(f"{k} {v:.1%}" for k, v in sh.items()))
 
 
 if __name__ == "__main__":

@@ -51,20 +51,22 @@ def with_backend(sc, backend: str):
 
 
 def generation(scenarios, X: np.ndarray, workers: int, dask: str | None = None
-               ) -> tuple[float, float, int, float, float]:
-    """Cold and warm wall time of evaluating X, the feasible count, the concurrency and the
-    per-task overhead [s] of the warm call (module doc)."""
+               ) -> tuple[float, float, int, float, float, float]:
+    """Cold and warm wall time of evaluating X, the feasible count, the concurrency, the
+    per-task overhead [s] of the warm call (module doc) and this process's CPU time of the warm
+    call (the evaluations' own CPU when ``workers == 1``: they run here)."""
     with make_executor(workers, dask) as executor:
         problem = LandingProblem(scenarios, executor=executor)
         t0 = time.perf_counter()
         problem.evaluate(X)
         cold = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        surface._CACHE.clear()  # the warm call builds its tables again, as new vectors would
+        t0, c0 = time.perf_counter(), time.process_time()
         evals = evaluations(X, problem.evaluate(X, return_as_dictionary=True))
-        warm = time.perf_counter() - t0
+        warm, cpu = time.perf_counter() - t0, time.process_time() - c0
     own = sum(e.wall_s for e in evals)
     return (cold, warm, sum(e.feasible for e in evals), own / warm,
-            max(0.0, (workers * warm - own) / len(X)))
+            max(0.0, (workers * warm - own) / len(X)), cpu)
 
 
 def side_by_side(scenarios, repeat: int) -> tuple[dict[str, list[float]], dict[str, list[float]],
@@ -176,37 +178,53 @@ def main() -> None:
 
     rng = np.random.default_rng(args.seed)
     X = spec.LOWER + rng.random((args.pop, len(spec.LOWER))) * (spec.UPPER - spec.LOWER)
-    surf = [with_backend(s, "surface") for s in scenarios]
-    print(f"\none generation over {'+'.join(names)}, surface backend, population {args.pop} "
-          f"(random, seed {args.seed}):")
+    print(f"\none generation over {'+'.join(names)}, population {args.pop} (random, seed "
+          f"{args.seed}); surface unless said:")
     res = {}
-    backends = [("workers 1", 1, None), (f"workers {args.workers}", args.workers, None)]
+    backends = [("exact, workers 1", 1, None, "fast"), ("workers 1", 1, None, "surface"),
+                (f"workers {args.workers}", args.workers, None, "surface")]
     if not args.no_dask:
-        backends.append((f"dask local {args.workers}", args.workers, "local"))
-    for label, w, dask in backends:
-        cold, warm, n_feas, conc, over = generation(surf, X, w, dask)
-        res[label] = (warm, over)
-        print(f"  {label:13s}: cold {cold:7.2f} s, warm {warm:7.2f} s "
-              f"({warm / args.pop:.3f} s/eval, {n_feas}/{args.pop} feasible, "
+        backends.append((f"dask local {args.workers}", args.workers, "local", "surface"))
+    for label, w, dask, backend in backends:
+        scs = [with_backend(s, backend) for s in scenarios]
+        cold, warm, n_feas, conc, over, cpu = generation(scs, X, w, dask)
+        res[label] = (warm, over, cpu)
+        extra = f", CPU {cpu / args.pop:.3f} s/eval" if w == 1 else ""
+        print(f"  {label:16s}: cold {cold:7.2f} s, warm {warm:7.2f} s "
+              f"({warm / args.pop:.3f} s/eval{extra}, {n_feas}/{args.pop} feasible, "
               f"concurrency {conc:.2f}, overhead {over * 1e3:.0f} ms/task)")
-    w1 = res["workers 1"][0]
+    w1, _, cpu1 = res["workers 1"]
+    print(f"  random generation, surface / exact: wall {w1 / res['exact, workers 1'][0]:.3f}, "
+          f"CPU {cpu1 / res['exact, workers 1'][2]:.3f}")
     speedup = w1 / res[f"workers {args.workers}"][0]
     print(f"  speedup warm(1)/warm({args.workers}) = {speedup:.2f}")
     dask_over = res.get(f"dask local {args.workers}", (0.0, 0.0))[1]
     if not args.no_dask:
         print(f"  dask speedup warm(1)/warm(dask {args.workers}) = "
               f"{w1 / res[f'dask local {args.workers}'][0]:.2f}")
+    shared = os.getloadavg()[0] > 1.0
+    how = "measured"
+    if shared:
+        how = "assumed"
+        print(f"  the machine was shared (load {os.getloadavg()[0]:.1f}): the projections use "
+              "CPU times and the 2-worker speedup measured on the quiet machine, 1.94 (README)")
+        speedup = 1.94
+        med = {b: statistics.median(c) for b, c in cpus.items()}
+        w1 = cpu1
 
     n = args.paper_pop * args.paper_gens
     t = max(med["surface"], w1 / args.pop)
     serial = n * t
     local = serial / speedup
+    clock = "CPU" if shared else "wall"
     print(f"\nprojection of the paper-scale run over {'+'.join(names)}, surface backend: "
-          f"{args.paper_pop} x {args.paper_gens} = {n} evaluations, t_eval {t:.3f} s")
-    print(f"  1 core {hms(serial)}; this machine ({args.workers} workers, measured speedup "
+          f"{args.paper_pop} x {args.paper_gens} = {n} evaluations, t_eval {t:.3f} s {clock} "
+          f"(default vector {med['surface']:.3f} s, random generation {w1 / args.pop:.3f} s)")
+    print(f"  1 core {hms(serial)}; this machine ({args.workers} workers, {how} speedup "
           f"{speedup:.2f}) {hms(local)} (goal <= 10 h: "
-          f"{'met' if local <= 10 * 3600 else 'NOT met'})")
-    t_exact = max(med["fast"], w1 / args.pop * med["fast"] / med["surface"])
+          f"{'met' if local <= 10 * 3600 else 'NOT met'}); with the default vector's t_eval "
+          f"alone {hms(n * med['surface'] / speedup)}")
+    t_exact = max(med["fast"], res["exact, workers 1"][2 if shared else 0] / args.pop)
     print(f"  (exact engine, t_eval {t_exact:.3f} s: {hms(n * t_exact / speedup)})")
     for cores in sorted({4, 8, 16, args.cluster_cores, 60}):
         barrier = args.paper_gens * math.ceil(args.paper_pop / cores) * (t + dask_over)
