@@ -6,7 +6,13 @@ at glide thrust (9.6 N) and 16× that at 160 N: the FIS output means a different
 thrust and the nozzle loop gain follows the throttle. Here the FIS output means a **moment**:
 
 * nozzle FIS: M_T = l · T_ref · ΔδT_fis [N·m, positive nose down], T_ref = ``tvc_ref_thrust_n``
-  (default 9.6 N, the 510 m glide trim: at that thrust both allocations give the same angle);
+  (default 9.6 N, the 510 m glide trim without the brake: at that thrust both allocations give
+  the same angle). T_ref is the nozzle channel's gain in moment: with the managed brake and the
+  jerk-limited reference, J1 + J2 over scenario1 / scenario2 is 15.96 / 67.84 deg²·s in angle
+  allocation, 17.69 / 75.18 at T_ref = 80 N (the glide thrust with the brake: the same angle
+  there), 15.25 / 64.98 at 120 N (nozzle share 32 → 27 → 37 %), every agent landed at 0.29–
+  0.30 m/s; 120 N is the recommended value (scenario3 then: spread 0.09 s stuck, 0.90 s
+  hard-over). A decision variable for the tuning;
 * nozzle command δT = δT_trim + M_T / (l · T), small-angle (sin δ ≈ δ: 2.1 % at 20°), saturated
   at the nozzle span ±20° (:data:`SPAN_RAD`, the servo's stop). T = throttle · T_max: the
   electric engine has no spool (aircraft XML, §3: thrust = throttle · 160 N), so the thrust in
