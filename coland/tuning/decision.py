@@ -351,10 +351,14 @@ def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[s
     options = (("pop", "pop_size"), ("gens", "n_gen"), ("seed", "seed"), ("eta-c", "eta_c"),
                ("eta-m", "eta_m"), ("pm", "prob_mutation_var"), ("pc", "prob_crossover"))
     planned = run.state.get("target_generations", settings.get("n_gen"))
+    p = run.state.get("problem") if isinstance(run.state.get("problem"), dict) else None
+    flags = [] if p is None else [
+        f"--decision {p.get('decision')}", f"--robust {p.get('robust')}",
+        f"--score {p.get('score')}", "--tracking" if p.get("tracking") else "--no-tracking"]
     return {
         "command": command,
         "optimize_command": " ".join(
-            ["coland optimize"] + [f"--scenario {n}" for n in names]
+            ["coland optimize"] + [f"--scenario {n}" for n in names] + flags
             + [f"--{k} {given[v]}" for k, v in options if v in given]),
         "optimisation_folder": run.folder.name,  # a name, never a path of this machine
         "budget": {"pop_size": settings.get("pop_size"), "generations": run.generations,

@@ -99,6 +99,8 @@ def test_pareto_choose_without_gate_writes_the_ten_and_the_scenario_fields(strai
                                             "coordination.gamma_lead_s"}
     assert prov["problem"]["decision"] == "extended" and prov["problem"]["n_samples"] == 1
     assert "--no-gate" in prov["command"] and (out / "pareto.png").is_file()
+    assert "--decision extended --robust none --score mean --tracking" in \
+        prov["optimize_command"]
 
 
 def test_gate_only_with_choose(straight, capsys):
