@@ -122,3 +122,15 @@ def test_cli_problem_options_reach_optimize_json_and_resume_refuses_them(short_f
     assert p["reference"]["ise_h"] > 0
     code, _, err = cli_entry(["optimize", "--resume", str(out), "--problem", "paper"], capsys)
     assert code == 2 and "--problem: cannot be given with --resume" in err
+
+
+@pytest.mark.slow
+def test_dask_local_history_of_an_issue13_problem_equals_one_process(straight, low, tmp_path):
+    sp = _spec(low)
+    a = optimize([low], SETTINGS, tmp_path / "one", workers=1, progress=False,
+                 telemetry="none", problem=sp)
+    b = optimize([low], SETTINGS, tmp_path / "dask", workers=2, dask="local", progress=False,
+                 telemetry="none", problem=sp)
+    cols = [c for c in hist.history_columns(_spec_cols()) if c != "wall_s"]
+    pd.testing.assert_frame_equal(hist.read_history(a.history)[cols],
+                                  hist.read_history(b.history)[cols], check_exact=True)
