@@ -305,7 +305,8 @@ def pareto_cmd(opt_dir: Path, do_choose: bool, method: str, weights: tuple[float
     """
     from coland.plots.pareto import pareto_figure
     from coland.plots.style import save_figure
-    from coland.tuning.decision import DecisionError, front_table, load_run, write_choice
+    from coland.tuning.choice_file import write_choice
+    from coland.tuning.decision import DecisionError, front_table, load_run
     from coland.tuning.evaluation import F_FAIL
     from coland.tuning.history import NO_FEASIBLE
 
