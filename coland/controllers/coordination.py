@@ -185,7 +185,7 @@ class CoordinationConfig:
                                        doc="sink the flare aims for at touchdown [m/s]")
     gear_height_m: float = ranged(0.32, 0.0, 10.0, doc="CG height above the wheels [m]")
     gamma_lead_s: float = ranged(1.0, 0.0, 10.0, doc="path-reference lead τ [s]")
-    max_jerk_mps3: float = ranged(0.0, 0.0, 1000.0,
+    max_jerk_mps3: float = ranged(1.0, 0.0, 1000.0,
                                   doc="reference vertical jerk bound J: the reference's "
                                       "acceleration slews at most J·dt per tick, so the path "
                                       "reference γ_ref is continuous [m/s³] (0 = off: the "

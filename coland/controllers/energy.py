@@ -85,7 +85,7 @@ class EnergyConfig:
     """The speed brake and its manager (``[controller.energy]``; module
     :mod:`coland.controllers.energy`)."""
 
-    mode: str = choice("off", MODES, doc="off: no brake; fixed: held at deploy_norm; managed: "
+    mode: str = choice("managed", MODES, doc="off: no brake; fixed: held at deploy_norm; managed: "
                                          "deployed near idle, retracted near full throttle")
     deploy_norm: float = ranged(1.0, 0.0, 1.0, doc="brake deployment at the start (fixed: "
                                                    "all flight), 0..1 of CDsb [-]")

@@ -102,6 +102,7 @@ UNITS.update({
     "fis_ele_in1": "elevator FIS input 1: gamma - gamma_cmd [deg]",
     "fis_ele_in2": "elevator FIS input 2: alpha - alpha_trim [deg]",
     "fis_ele_out_deg": "elevator FIS output: elevator increment before saturation [deg]",
+    "speedbrake_cmd": "speed-brake command of the energy manager, 0..1 of CDsb [-]",
 })
 FLYING = "flying"
 RAD2DEG = 180.0 / math.pi

@@ -19,7 +19,9 @@ well below what a real change of behaviour moves:
 * sink rate: 0.02 m/s (the flare decelerates ≈0.3 m/s² near touchdown: 1/60 s ≈ 0.005 m/s);
 * heights, separations, clearances: 0.2 m;
 * angles: 0.05 deg; load factor: 0.01 g;
-* control effort J1, J2: 2 % relative (an integral of squares over the whole flight);
+* control effort J1, J2 and its moment-weighted forms J1_moment, J2_moment: 2 % relative (an
+  integral of squares over the whole flight);
+* the nozzle's share of the incremental pitching moment: 0.005 (a ratio of two such integrals);
 * normalised responses (overshoot, steady-state error): 0.5 % points / 0.005; rise time 0.5 s.
 Strings, booleans, lists (the verdict's failures) and None must match exactly.
 """
@@ -50,8 +52,9 @@ ABS = {"touchdown_time_s": 1 / 60, "touchdown_spread_s": 1 / 60, "duration_s": 1
        "min_obstacle_clearance_m": 0.2, "consensus_error_rms_m": 0.2,
        "max_abs_elevator_deg": 0.05, "max_abs_tvc_deg": 0.05, "max_alpha_dev_deg": 0.05,
        "max_load_factor_g": 0.01, "min_load_factor_g": 0.01, "overshoot_pct": 0.5,
-       "steady_state_error": 0.005, "rise_time_s": 0.5}
-REL = {"J1": 0.02, "J2": 0.02, "J1_total": 0.02, "J2_total": 0.02}
+       "steady_state_error": 0.005, "rise_time_s": 0.5, "tvc_moment_share": 0.005}
+REL = {"J1": 0.02, "J2": 0.02, "J1_total": 0.02, "J2_total": 0.02, "J1_moment": 0.02,
+       "J2_moment": 0.02, "J1_moment_total": 0.02, "J2_moment_total": 0.02}
 SKIP = {"separation_events"}
 
 

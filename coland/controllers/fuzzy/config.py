@@ -19,7 +19,7 @@ import numpy as np
 from coland.controllers.config import choice, documented, ranged
 from coland.controllers.fuzzy import spec
 from coland.controllers.fuzzy.allocator import BACKENDS
-from coland.controllers.fuzzy.moment import ALLOCATIONS, GLIDE_THRUST_N, THRUST_MAX_N
+from coland.controllers.fuzzy.moment import ALLOCATIONS, THRUST_MAX_N, TVC_REF_THRUST_N
 
 FuzzyParams = dataclasses.make_dataclass(
     "FuzzyParams",
@@ -69,16 +69,16 @@ class FuzzyConfig:
     k_h_degpm: float = ranged(0.3, 0.0, 10.0, doc="altitude error → γ command [deg/m]")
     gamma_cmd_limit_deg: float = ranged(4.0, 0.0, 30.0, lo_open=True,
                                         doc="bound of the γ command's correction [deg]")
-    backend: str = choice("fast", BACKENDS, doc="fuzzy inference engine")
+    backend: str = choice("surface", BACKENDS, doc="fuzzy inference engine")
     k_q_s: float = ranged(0.5, 0.0, 100.0, doc="pitch-rate damper under the allocator [s]")
     params: FuzzyParams = documented(  # type: ignore[valid-type]
         default_factory=default_params, doc="the 10 fuzzy-set parameters")
     params_name: str = documented("tuned", doc="shipped set the parameters come from, or ''")
     params_sha256: str = documented("", doc="content hash the parameters must have, or ''")
-    allocation: str = choice("angle", ALLOCATIONS,
+    allocation: str = choice("moment", ALLOCATIONS,
                              doc="angle: the TVC FIS output is a nozzle angle (the paper's); "
                                  "moment: a pitching moment, δT = M/(l T) (fuzzy/moment.py)")
-    tvc_ref_thrust_n: float = ranged(GLIDE_THRUST_N, 0.0, 1000.0, lo_open=True,
+    tvc_ref_thrust_n: float = ranged(TVC_REF_THRUST_N, 0.0, 1000.0, lo_open=True,
                                      doc="moment allocation: thrust at which the TVC FIS "
                                          "output's angle is its moment, M = l T_ref ΔδT [N]")
     thrust_max_n: float = ranged(THRUST_MAX_N, 0.0, 10000.0, lo_open=True,

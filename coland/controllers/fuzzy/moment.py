@@ -81,6 +81,7 @@ CLALPHA_PER_RAD = 3.45  # CL_α (aircraft XML aero/coef/CLalpha)
 THRUST_MAX_N = 160.0  # thrust at throttle 1 (aircraft README §3, electric engine, no spool)
 SPAN_RAD = math.radians(20.0)  # nozzle stops (aircraft XML: clipto ±0.349 rad)
 GLIDE_THRUST_N = 9.6  # 510 m glide trim thrust (aircraft README §3: 9.601 N)
+TVC_REF_THRUST_N = 120.0  # the default T_ref: the recommended gain measured in the module note
 TRIM_TIME_S = 10.0  # elevator lost: time constant of the nozzle's moment trim (module note)
 TRIM_HOLD_M = 30.0  # elevator lost: below this height the moment trim is held (module note)
 _RHO0, _T0, _LAPSE, _EXP = 1.225, 288.15, 0.0065, 4.255876  # ISA troposphere, g0 M/(R L) − 1
