@@ -112,11 +112,13 @@ def test_fixed_holds_its_deployment_whatever_the_throttle():
 
 
 def test_initial_deployment():
-    assert EnergyConfig().mode == "off" and EnergyConfig().initial_norm == 0.0
+    # the default (issue 13) is the managed brake, starting fully out
+    assert EnergyConfig().mode == "managed" and EnergyConfig().initial_norm == 1.0
+    assert EnergyConfig(mode="off").initial_norm == 0.0
     assert EnergyConfig(mode="fixed", deploy_norm=0.4).initial_norm == 0.4
     assert MANAGED.initial_norm == 0.6
     with pytest.raises(ValueError):
-        EnergyManager.from_config(EnergyConfig())
+        EnergyManager.from_config(EnergyConfig(mode="off"))
 
 
 def _with_energy(**energy) -> dict:
@@ -137,7 +139,7 @@ def _with_energy(**energy) -> dict:
     ({"mode": "managed", "deploy_throttle": 0.8, "retract_throttle": 0.7},
      "controller.energy.deploy_throttle", "below retract_throttle"),
     ({"mode": "fixed", "rate_ps": 0.5}, "controller.energy.rate_ps", "mode is 'fixed'"),
-    ({"deploy_norm": 0.5}, "controller.energy.deploy_norm", "mode is 'off'"),
+    ({"mode": "off", "deploy_norm": 0.5}, "controller.energy.deploy_norm", "mode is 'off'"),
     ({"mode": "fixed", "flare": "retract"}, "controller.energy.flare", "mode is 'fixed'"),
     ({"mode": "managed", "flare": "drop"}, "controller.energy.flare", "must be one of"),
     ({"mode": "managed", "brake": 1}, "controller.energy.brake", "unknown key"),
@@ -150,7 +152,7 @@ def test_bad_input_is_one_line_naming_the_field(energy, field, words):
 
 
 def test_stack_places_it_after_the_autothrottle_only_when_on():
-    sc = load_scenario("scenario1")
+    sc = load_scenario("scenario1.v1")  # pins mode = "off" (the v2 default is managed)
     kinds = [type(c) for c in build_stack(sc).controllers]
     assert EnergyManager not in kinds
     on = sc.replace(controller=dataclasses.replace(sc.controller, energy=MANAGED))
@@ -162,7 +164,7 @@ def test_stack_places_it_after_the_autothrottle_only_when_on():
 def test_column_only_when_on():
     from coland.api import simulate
 
-    sc = load_scenario("scenario1").replace(duration_s=1.0)
+    sc = load_scenario("scenario1.v1").replace(duration_s=1.0)  # mode = "off" pinned
     assert "speedbrake_cmd" not in simulate(sc).telemetry.columns
     on = sc.replace(controller=dataclasses.replace(sc.controller, energy=MANAGED))
     col = simulate(on).telemetry["speedbrake_cmd"]
@@ -172,9 +174,10 @@ def test_column_only_when_on():
 def _leader_start(brake: float, alpha_deg: float):
     from coland.api import simulate
 
-    sc = load_scenario("scenario1").replace(duration_s=3.0)
+    sc = load_scenario("scenario1.v1").replace(duration_s=3.0)  # the measured configuration
     a = dataclasses.replace(sc.agents[0], alpha_deg=alpha_deg, theta_deg=alpha_deg - 3.0)
-    energy = EnergyConfig(mode="fixed", deploy_norm=brake) if brake else EnergyConfig()
+    energy = (EnergyConfig(mode="fixed", deploy_norm=brake) if brake
+              else EnergyConfig(mode="off"))
     sc = sc.replace(agents=(a,), coordination=dataclasses.replace(sc.coordination, mode="none"),
                     controller=dataclasses.replace(sc.controller, energy=energy))
     return simulate(sc).telemetry
