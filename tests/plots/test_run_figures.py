@@ -16,6 +16,11 @@ from coland.plots import flight as plots
 from coland.plots import style
 
 SCENARIOS = ("scenario1", "scenario2")
+# The touchdown-time cases were measured on the v1 configuration (no speed brake, angle
+# allocation, no jerk limit): scenario2.v1's leader lands 0.7 s before the others, scenario1.v1
+# lands all at once at 245.4 s. The default (v2) flights land within 0.07 s of each other, too
+# close for a case of "agents that land apart", so those two tests fly the v1 files by name.
+V1 = {"scenario1": "scenario1.v1", "scenario2": "scenario2.v1"}
 
 
 @pytest.fixture(scope="module")
@@ -23,21 +28,38 @@ def tables(shipped_flights) -> dict[str, pd.DataFrame]:
     return {name: shipped_flights[name].telemetry for name in SCENARIOS}
 
 
-@pytest.fixture(scope="module")
-def figures(shipped_flights):
-    """states, actuators and trajectory figures of both full flights, titled as a run's."""
+def _run_figures(flights, names) -> dict:
     out = {}
-    for name in SCENARIOS:
-        f = shipped_flights[name]
+    for name in names:
+        f = flights[name]
         df, sc = f.telemetry, f.scenario
         out[name] = {"states": plots.states_figure(df, title=sc.description),
                      "actuators": plots.actuators_figure(df, title=sc.description),
                      "trajectory": plots.trajectory_figure(df, sc.obstacle,
                                                            title=sc.description)}
-    yield out
+    return out
+
+
+def _close(out: dict) -> None:
     for figs in out.values():
         for fig in figs.values():
             style.plt.close(fig)
+
+
+@pytest.fixture(scope="module")
+def figures(shipped_flights):
+    """states, actuators and trajectory figures of both full flights, titled as a run's."""
+    out = _run_figures(shipped_flights, SCENARIOS)
+    yield out
+    _close(out)
+
+
+@pytest.fixture(scope="module")
+def v1_figures(shipped_flights):
+    """The same figures of the v1 flights (the touchdown-time cases), keyed by V1's values."""
+    out = _run_figures(shipped_flights, V1.values())
+    yield out
+    _close(out)
 
 
 def _by_gid(ax, gid: str) -> list:
@@ -109,11 +131,11 @@ def test_every_time_axis_marks_the_touchdown_times(tables, figures, name, fig_na
         assert f"{t:.2f} s" in expected, f"{t:.2f} s in {expected!r}"
 
 
-def test_touchdown_close_up_separates_agents_that_land_apart(shipped_flights, figures):
-    f = shipped_flights["scenario2"]
+def test_touchdown_close_up_separates_agents_that_land_apart(shipped_flights, v1_figures):
+    f = shipped_flights[V1["scenario2"]]
     td = {a: m["touchdown_time_s"] for a, m in f.metrics["agents"].items()}
-    assert td["A1"] < td["A2"] == td["A3"], "test setup: scenario2's leader lands first"
-    ax = figures["scenario2"]["trajectory"].axes[2]
+    assert td["A1"] < td["A2"] == td["A3"], "test setup: scenario2.v1's leader lands first"
+    ax = v1_figures[V1["scenario2"]]["trajectory"].axes[2]
     assert ax.get_xlabel() == "time [s]", "panel (c) is against time"
     lo, hi = ax.get_xlim()
     assert lo <= min(td.values()) - 12.0 and hi > max(td.values()), "window: 12 s before"
@@ -129,10 +151,10 @@ def test_touchdown_close_up_separates_agents_that_land_apart(shipped_flights, fi
         "each agent's end marker at its touchdown time")
 
 
-def test_agents_that_land_together_are_one_line_and_one_label(figures, tables):
-    df = tables["scenario1"]
-    assert len(_touchdown_groups(df)) == 1, "test setup: scenario1 lands all at once"
-    ax = figures["scenario1"]["states"].axes[0]
+def test_agents_that_land_together_are_one_line_and_one_label(shipped_flights, v1_figures):
+    df = shipped_flights[V1["scenario1"]].telemetry
+    assert len(_touchdown_groups(df)) == 1, "test setup: scenario1.v1 lands all at once"
+    ax = v1_figures[V1["scenario1"]]["states"].axes[0]
     marks = _by_gid(ax, "touchdown")
     assert len(marks) == 1 and marks[0].get_color() == "0.25", "one shared (grey) line"
     assert style.touchdown_label(df).startswith("touchdown, all at 245.4"), "says all at once"
