@@ -92,7 +92,9 @@ def _scenario_file(folder: Path, longitudinal: str, custom: dict | None = None,
         assert text.count(old) == 1, f"test setup: {old!r} occurs once in scenario1"
         text = text.replace(old, new)
     if longitudinal != "fuzzy":  # the fuzzy allocator's table would have no effect: an error
-        text = re.sub(r"\[controller\.fuzzy\]\n(?:[^\n\[]+\n)*", "", text)
+        text = re.sub(r"^\[controller\.fuzzy\]\n(?:[^\n\[]+\n)*", "", text, flags=re.M)
+        assert not re.search(r"^\[controller\.fuzzy\]", text, flags=re.M), \
+            "test setup: the [controller.fuzzy] table is removed"
     if custom:
         text += "\n[controller.custom]\n" + "".join(f"{k} = {json.dumps(v)}\n"
                                                    for k, v in custom.items())
