@@ -262,8 +262,10 @@ def test_perfect_sensors_fly_the_flight_without_sensors_bit_for_bit():
     sc = SC1.replace(duration_s=15.0)
     plain = simulate(sc).telemetry
     measured = simulate(sc.replace(sensors=perfect())).telemetry
-    assert list(measured.columns) == list(plain.columns[:-7]) + list(MEASURED_COLUMNS) + list(
-        plain.columns[-7:]), "measured columns after J2_cum, before the controller's"
+    cut = list(plain.columns).index("J2_cum") + 1  # the controllers' columns follow J2_cum
+    assert len(plain.columns) - cut > 1, "test setup: the shipped controllers declare columns"
+    assert list(measured.columns) == list(plain.columns[:cut]) + list(MEASURED_COLUMNS) + list(
+        plain.columns[cut:]), "measured columns after J2_cum, before the controller's"
     for c in plain.columns:
         assert plain[c].equals(measured[c]), f"{c}: same flight"
     for m in MEASURED_COLUMNS:

@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from coland.controllers.energy import EnergyManager
 from coland.controllers.fuzzy.allocator import FuzzyAllocator
 from coland.harness.telemetry import COLUMNS, MEASURED_COLUMNS, UNITS, TelemetryLog
 from coland.records.telemetry_csv import TelemetryError, read_telemetry, write_csv
@@ -58,7 +59,8 @@ def test_columns_are_the_specified_schema_in_order():
 
 
 def test_every_column_has_a_unit_description_with_brackets():
-    declared = set(FuzzyAllocator.TELEMETRY)  # the shipped components that declare columns
+    # the shipped components that declare columns
+    declared = set(FuzzyAllocator.TELEMETRY) | set(EnergyManager.TELEMETRY)
     assert set(UNITS) == set(COLUMNS) | declared | set(MEASURED_COLUMNS), (
         "UNITS must describe exactly the core columns, the columns components declare and the "
         "measured signals")
