@@ -65,7 +65,7 @@ def test_manifest_holds_every_field_of_every_component(first_run):
     optional = {"obstacle", "sensors", "agents.sensor_bias", "coordination.links"}
     assert _paths(m["scenario"]) >= _fields(sc) - optional | {"obstacle.x_m"}, (
         "every field of every component is in the manifest, defaults included")
-    assert m["scenario_source"] == "scenario2.v1", "the shipped version it came from"
+    assert m["scenario_source"] == "scenario2.v2", "the shipped version it came from (latest)"
     p = m["params"]
     assert p["name"] == "tuned" and p["sha256"] == spec.vector_sha256(spec.TUNED)
     assert list(p["values"].values()) == spec.TUNED.tolist(), "the vector itself"
