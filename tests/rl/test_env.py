@@ -154,12 +154,30 @@ def test_deterministic(short):
                     np.testing.assert_array_equal(da[k], db[k])
 
 
-def test_zero_actions_fly_the_trim_glide(short):
+@pytest.fixture(scope="module")
+def trimmed(short):
+    """scenario1's agents started at the trim α of the configuration they fly: JSBSim's trim
+    with the speed brake at its initial deployment (the default managed brake; Table 4's 8.2° is
+    the stowed trim, 0.16–0.28° off with the brake out, a start transient of 0.7 °/s)."""
+    from coland.harness.trim import trim_point
+
+    brake = short.controller.energy.initial_norm
+    agents = []
+    for a in short.agents:
+        alpha = trim_point(short.aircraft, a.altitude_m, a.speed_mps, a.gamma_deg,
+                           short.ground_elevation_m, brake).alpha_deg
+        agents.append(dataclasses.replace(a, alpha_deg=alpha, theta_deg=alpha + a.gamma_deg))
+    return short.replace(agents=tuple(agents))
+
+
+def test_zero_actions_fly_the_trim_glide(trimmed):
     """Zero actions hold the trim at the current height: the trimmed −3° glide of the IC
-    continues (γ within 0.05° over 5 s, no pitch rate builds up)."""
-    env = parallel_env(short)
+    continues (γ within 0.05° over 5 s, no pitch rate builds up; measured 0.001° and
+    0.005 °/s with the managed brake)."""
+    assert trimmed.controller.energy.mode != "off", "test setup: the default flies the brake"
+    env = parallel_env(trimmed)
     env.reset()
-    gamma0 = np.array([math.radians(a.gamma_deg) for a in short.agents])
+    gamma0 = np.array([math.radians(a.gamma_deg) for a in trimmed.agents])
     for _ in range(5 * 40):
         obs, rew, *_ = env.step(_zero(env))
         X = env.simulator.state
