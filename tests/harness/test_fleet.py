@@ -170,7 +170,10 @@ class _TrimHold:
 
 
 def test_an_aircraft_that_ignores_its_reference_hits_the_obstacle():
-    sc = load_scenario("scenario2")
+    # v1: brake off, the throttle near idle, the open-loop glide stays at -3.03 deg. With v2's
+    # managed brake out (throttle ~0.48) the same open loop steepens to -3.48 deg by 210 s (the
+    # autothrottle holds the speed, nothing holds gamma) and A1 lands short of the obstacle.
+    sc = load_scenario("scenario2.v1")
     sim = Simulator(sc, longitudinal=_TrimHold())
     out = sim.run()
     df = sim.telemetry()
