@@ -317,6 +317,16 @@ def _floor_rate(X: np.ndarray, i: int, r_i: float, ob: np.ndarray, max_climb: fl
 
 
 @kernel
+def _row_frozen(X: np.ndarray, X_last: np.ndarray, i: int, dt: float) -> bool:
+    """Agent i's row of ``X`` has not changed since the last tick (the agent has ended and the
+    harness no longer reads it)."""
+    frozen = dt > 0.0
+    for k in range(X.shape[1]):
+        frozen = frozen and X[i, k] == X_last[i, k]
+    return frozen
+
+
+@kernel
 def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: np.ndarray,
                 d: np.ndarray, mode: int, leader: int, p: np.ndarray, ob: np.ndarray,
                 h0: np.ndarray, x0: np.ndarray, dt: float, lo: np.ndarray, step: np.ndarray,
@@ -410,6 +420,8 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
             vi = v[i] + ai * dt
             if flaring[i]:  # the flare never climbs, whatever the slew
                 vi = min(vi, 0.0)
+                if _row_frozen(X, X_last, i, dt):  # an ended agent's reference holds: its
+                    vi = min(v[i], 0.0)  # rate too (the slew would move it on)
         else:
             vi = min(max(vi, -sink_cap), max_climb)
             if flaring[i]:  # the flare never climbs
@@ -422,22 +434,27 @@ def _coordinate(X: np.ndarray, R: np.ndarray, r: np.ndarray, v: np.ndarray, A: n
         v_old = v[i]
         v[i] = new_v[i]
         if flaring[i]:  # the flare (:mod:`flare`): from the aircraft, never upward
-            frozen = dt > 0.0
-            for k in range(X.shape[1]):
-                frozen = frozen and X[i, k] == X_last[i, k]
+            frozen = _row_frozen(X, X_last, i, dt)
             r[i] = flare_reference(X, i, r[i], v[i], fl, gear, tau, h_c, dt, frozen)
         elif X[i, sig.H] - gear < h_flare:  # low before the obstacle: from the aircraft
             r[i] = X[i, sig.H] + v[i] * dt
         else:
             r[i] = r[i] + v[i] * dt
+        grounded = False
         if r[i] < 0.0:  # never below the ground, whatever the law
             r[i] = 0.0
             if not flaring[i]:
                 v[i] = max(v[i], 0.0)
+                grounded = True
         # the jerk bound's state: the acceleration flown, within the bound (the ground's and the
         # flare's hard clamps may stop v in one tick; an unbounded state would then be slewed
-        # back from there: an ended agent's reference on the ground climbed away at 500 m/s)
-        a[i] = min(max((v[i] - v_old) / dt, -max_acc), max_acc) if dt > 0.0 else 0.0
+        # back from there: an ended agent's reference on the ground climbed away at 500 m/s).
+        # A reference stopped on the ground is at rest there (a = 0): the stop's +max_accel
+        # kept as the state bounced it back up (0.64 m, 120 s over a 3° glide gone underground)
+        if grounded or dt <= 0.0:
+            a[i] = 0.0
+        else:
+            a[i] = min(max((v[i] - v_old) / dt, -max_acc), max_acc)
         R[i, sig.H_REF] = r[i]
         R[i, sig.HDOT_REF] = v[i]
         # the path reference leads the reference's vertical speed by the aircraft's path lag

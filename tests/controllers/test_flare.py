@@ -50,13 +50,16 @@ def schedule(n: int) -> TrimSchedule:
 
 class Flight:
     """A coordinator in mode ``none`` (every agent on its own glide and flare) and the state
-    snapshot it is fed: ``tick(h=..., x=...)`` advances one controller step."""
+    snapshot it is fed: ``tick(h=..., x=...)`` advances one controller step. ``jerk``: the
+    reference's jerk bound (None: the default, 1 m/s³; 0: off)."""
 
     def __init__(self, n: int = 1, h0: float = 30.0, mode: str = "none",
-                 obstacle: tuple[float, float, float, float] | None = None) -> None:
+                 obstacle: tuple[float, float, float, float] | None = None,
+                 jerk: float | None = None) -> None:
         ids = [f"A{i + 1}" for i in range(n)]
-        self.c = Coordinator(CoordinationConfig(mode=mode), GlideConfig(), ids, [0.0] * n, DT,
-                             obstacle)
+        cfg = (CoordinationConfig(mode=mode) if jerk is None
+               else CoordinationConfig(mode=mode, max_jerk_mps3=jerk))
+        self.c = Coordinator(cfg, GlideConfig(), ids, [0.0] * n, DT, obstacle)
         self.X = np.zeros((n, len(sig.STATE)))
         self.X[:, sig.H] = h0
         self.X[:, sig.V] = 46.0
@@ -152,20 +155,26 @@ def test_the_reference_keeps_to_the_clock_within_the_band():
     assert R[0, sig.H_REF] == 20.0 - HOLD_BELOW_M, "10 s on, it holds D under the aircraft"
 
 
+@pytest.mark.parametrize("jerk", [0.0, 1.0])
 @pytest.mark.parametrize("mode", ["none", "consensus", "leader_follower"])
-def test_no_reference_ever_goes_below_the_ground(mode):
+def test_no_reference_ever_goes_below_the_ground(mode, jerk):
     """Flaring agents held 2 m up for 2 min, and non-flaring ones held 100 m up long after
-    their glide line has gone through the ground: every reference stops at 0."""
-    f = Flight(n=3, h0=30.0, mode=mode)
+    their glide line has gone through the ground: every reference stops at 0 and stays there
+    (with the jerk bound, the ground's stop once left +max_accel as the bound's state and the
+    reference bounced back up, to 0.64 m)."""
+    f = Flight(n=3, h0=30.0, mode=mode, jerk=jerk)
     f.descend_into_flare()
     for _ in range(4800):
         R = f.tick(h=2.0)
         assert np.all(R[:, sig.H_REF] >= 0.0)
     assert np.all(R[:, sig.H_REF] == 0.0)
-    high = Flight(n=3, h0=100.0, mode=mode)
+    high = Flight(n=3, h0=100.0, mode=mode, jerk=jerk)
+    grounded = np.zeros(3, dtype=bool)
     for _ in range(4800):  # 120 s at 100 m from x = 15 km: the 3° glide line is at −690 m
         R = high.tick(h=100.0, x=15000.0 + 46.0 * DT * high.k)
         assert np.all(R[:, sig.H_REF] >= 0.0)
+        assert np.all(R[grounded, sig.H_REF] == 0.0), "a reference left the ground again"
+        grounded |= R[:, sig.H_REF] == 0.0
     assert not high.c.flaring.any()
     assert np.all(R[:, sig.H_REF] == 0.0) and np.all(R[:, sig.HDOT_REF] >= 0.0)
 
@@ -311,11 +320,13 @@ def test_the_catch_up_fades_with_the_wheel_height_over_tau_c():
     assert _correction(h=0.8 + GEAR, hdot=-0.3, r=0.0) == pytest.approx(-0.8, abs=1e-12)
 
 
-def test_an_ended_agents_frozen_row_keeps_its_reference():
+@pytest.mark.parametrize("jerk", [0.0, 1.0])
+def test_an_ended_agents_frozen_row_keeps_its_reference(jerk):
     """The harness stops reading an agent that has ended: its row no longer changes, and its
     reference must then hold (as it did before) instead of running on down the clock — its
-    neighbours hear it."""
-    f = Flight(n=2)
+    neighbours hear it. With the jerk bound its rate holds too (the slew moved it on, 0.5 mm
+    in 5 s)."""
+    f = Flight(n=2, jerk=jerk)
     R = f.descend_into_flare()
     for _ in range(20):
         R = f.tick(h=R[:, sig.H_REF])

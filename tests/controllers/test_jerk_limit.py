@@ -195,7 +195,8 @@ def test_approach_along_the_jerk_curve_lands_on_the_target_velocity(gap):
 
 def test_bound_is_a_validated_field():
     sc = load_scenario("scenario1")
-    assert sc.coordination.max_jerk_mps3 == 0.0, "off until the lead flips the default"
+    assert sc.coordination.max_jerk_mps3 == 1.0, "the issue-13 default: 1 m/s^3"
+    assert load_scenario("scenario1.v1").coordination.max_jerk_mps3 == 0.0, "v1 pins it off"
     with pytest.raises(ScenarioError, match="coordination.max_jerk_mps3"):
         sc.replace(coordination=dataclasses.replace(sc.coordination, max_jerk_mps3=-1.0))
     with pytest.raises(ScenarioError, match="coordination.max_jerk_mps3"):
