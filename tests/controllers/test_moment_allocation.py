@@ -164,8 +164,10 @@ def test_a_lost_elevator_moves_the_alpha_input_by_the_jam_lift():
 def test_angle_allocation_refuses_the_moment_fields():
     """A moment field set under allocation = 'angle' would be ignored: one message naming it."""
     assert FuzzyConfig().errors("controller.fuzzy.") == []
+    assert FuzzyConfig(allocation="angle").errors("controller.fuzzy.") == []
     assert FuzzyConfig(allocation="moment", tvc_ref_thrust_n=80.0).errors("c.") == []
-    msgs = FuzzyConfig(tvc_min_ratio=0.05).errors("controller.fuzzy.")
+    assert FuzzyConfig(tvc_min_ratio=0.05).errors("c.") == []  # the default is moment
+    msgs = FuzzyConfig(allocation="angle", tvc_min_ratio=0.05).errors("controller.fuzzy.")
     assert msgs == ["controller.fuzzy.tvc_min_ratio: only allocation = 'moment' uses it "
                     "(allocation is 'angle'); remove it"]
 
