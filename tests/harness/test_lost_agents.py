@@ -274,10 +274,15 @@ def test_six_agents_heartbeats_of_the_succession_only():
     """Six agents, complete graph (fleet_support: lanes 60 m apart, 260/160/210 m cycling):
     messages carry heartbeats of the first four of the succession only (measured.py). A1 lost
     at 60 s + timeout: A2 leads all five. The first four lost: nobody left to follow, each of
-    A5 and A6 flies its own glide (they still land within the second: they had agreed)."""
+    A5 and A6 flies its own glide (they still land within the second: they had agreed).
+    Flown on scenario1.v1 (no jerk bound): with v2's 1 m/s^3 jerk bound, measured feedback's
+    consensus has not joined the six by the flare (2.7 m apart at 50 s, still 1.7 m at 90 s;
+    the law has no feed-forward, measured.py) and A1 lost lands them 1.62 s apart (v1 0.375 s;
+    v2 without the jerk bound 0.008 s) -- a limit of the coordination law, not of the
+    heartbeats tested here."""
     for kills, leaders in ((("A1",), [A1, A2, A2, A2, A2, A2]),
                            (("A1", "A2", "A3", "A4"), [0, 1, 2, 3, 4, 5])):
-        sc = fleet_scenario(6, "complete")
+        sc = fleet_scenario(6, "complete", base="scenario1.v1")
         sc = sc.replace(agents=tuple(dataclasses.replace(a, altitude_m=a.altitude_m - 300.0)
                                      for a in sc.agents))
         links = LinksConfig(rate_hz=40.0, edge=tuple(edge(k, "*", 60.0) for k in kills))
