@@ -8,8 +8,10 @@ jammed agent does not land. The hard-over variant (the same file, kind = "hardov
 nose-up stop it lands (late); to the nose-down stop it is beyond the nozzle's authority.
 
 Numbers: the touchdown sink goal (≤ 1 m/s) is the issue's; the spread goal (1 s, 46 m along
-track) is the README's; "lands with the others" is asserted at 3 s (measured 2.25 s since
-203ceb0, 0.19 s before: the spread goal's own test is a strict xfail until that is closed);
+track) is the README's; "lands with the others" is asserted at 3 s and the spread goal at 1 s
+(measured with the issue-13 defaults, T_ref 120 N and the surface backend: 0.09 s; 0.09 s with
+the fast engine; jammed at 480 / 200 / 20 m: 0.10 / 0.10 / 0.025 s, A3 at 0.29 m/s; it was
+2.25 s at T_ref 80 N since 203ceb0, when this test was a strict xfail);
 "at trim": the jam's angle is within 0.1° of the trim elevator at the strike height (the trim
 changes by 0.26° over the whole descent).
 """
@@ -69,17 +71,19 @@ def test_the_jammed_agent_lands_with_the_others(flight):
     assert agents["A3"]["touchdown_sink_rate_mps"] <= 1.0
     assert fleet["touchdown_spread_s"] <= 3.0, fleet["touchdown_spread_s"]
     assert fleet["verdict"]["passed"], fleet["verdict"]
-    # the nozzle flies A3's pitch after the jam: it moves, the others' hardly
+    # the nozzle flies A3's pitch after the jam: on the approach (above the 30 m below which
+    # the moment trim is held; the flare starts at 25 m) it moves, the others' hardly (measured:
+    # 0.27 deg against 0.0). In the flare the healthy agents' nozzles take their moment share
+    # too at T_ref 120 N (0.15 deg; A3's 0.27 deg)
     df = flight.telemetry
-    late = df[df.time_s > 120.0]
-    tvc = late.groupby("agent").tvc_deg.apply(lambda s: s.abs().max())
+    late = df[(df.time_s > 120.0) & (df.status == "flying")]
+    approach = late[late.h_m > 30.0]
+    tvc = approach.groupby("agent").tvc_deg.apply(lambda s: s.abs().max())
     assert tvc["A3"] > 0.1 and tvc["A3"] > 2.0 * tvc["A1"], dict(tvc)
+    whole = late.groupby("agent").tvc_deg.apply(lambda s: s.abs().max())
+    assert whole["A3"] > whole["A1"] and whole["A3"] > whole["A2"], dict(whole)
 
 
-@pytest.mark.xfail(strict=True, reason="since 203ceb0 (the elevator FIS's alpha input about the "
-                   "jammed trim) A3 lands 2.25 s after the others (0.19 s before): flown on the "
-                   "nozzle it sinks 0.03-0.05 m/s slower than its flare reference, which restarts "
-                   "from the aircraft, so it is 0.5 m high at 240 s (reported to the lead)")
 def test_the_jammed_agent_lands_within_the_spread_goal(flight):
     # the README's touchdown-spread goal, 1 s (46 m along track)
     assert flight.metrics["fleet"]["touchdown_spread_s"] <= 1.0
