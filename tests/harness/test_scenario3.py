@@ -94,7 +94,8 @@ def test_the_jammed_agent_lands_within_the_spread_goal(flight):
 def test_a_jam_during_the_join_or_in_the_flare_also_lands(scenario, height_m):
     # 480 m: A3 (from 510 m) is still joining the consensus, its elevator off trim; 20 m: in
     # the flare (measured before 203ceb0: spread 0.26 s and 0.05 s, A3 at 0.31 and 0.30 m/s;
-    # since: 2.24 and 2.19 s, 0.24 m/s)
+    # since, at T_ref 80 N: 2.24 and 2.19 s, 0.24 m/s; issue-13 defaults, T_ref 120 N: 0.10 and
+    # 0.025 s, A3 at 0.29 m/s)
     (fault,) = scenario.faults
     m = simulate(scenario.replace(faults=(dataclasses.replace(fault, below_height_m=height_m),
                                           ))).metrics
