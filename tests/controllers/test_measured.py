@@ -71,9 +71,14 @@ def test_consensus_converges_on_actual_altitudes(consensus):
 
 def test_consensus_target_is_the_leaders_measured_altitude(consensus):
     """h_cons_m of a consensus follower is the leader's altitude as it heard it: over ideal
-    links (age 0, nothing to dead-reckon) exactly the leader's altitude at that tick, whatever
-    the leader's reference says."""
+    links (age 0, nothing to dead-reckon) exactly the leader's altitude at that controller
+    tick, whatever the leader's reference says. Rows between controller ticks (an agent's
+    termination row) hold the last tick's target against the FDM's newer altitude: with the
+    issue-13 defaults the three agents land in the same FDM tick, one past a controller tick
+    (the leader sank 2.5 mm in it)."""
     T = consensus.telemetry
+    divisor = load_scenario("scenario1").controller.rate_divisor
+    T = T[T.tick % divisor == 0]  # the rows at which the laws ran
     h = T.pivot(index="tick", columns="agent", values="h_m")
     cons = T.pivot(index="tick", columns="agent", values="h_cons_m")
     for f in ("A2", "A3"):
@@ -121,7 +126,11 @@ obstacle; beyond the obstacle the leader dives back to its glide (the 'obstacle 
 
 @pytest.fixture(scope="module")
 def leader_follower() -> tuple[Trace, object]:
-    sc = measured_scenario("scenario2")
+    # scenario2.v1: the numbers below were measured without the jerk bound, which the issue-13
+    # defaults add; measured.py's law has no feed-forward of the leader's acceleration, so
+    # under J = 1 m/s³ a follower lags: 6.45 m on the glide after the obstacle
+    # (coordination.py's docstring; test_jerk_limit.py flies measured feedback with the bound)
+    sc = measured_scenario("scenario2.v1")
     agents = list(sc.agents)
     agents[2] = dataclasses.replace(agents[2], offset_m=10.0)  # A3 flies 10 m above A1
     sc = sc.replace(agents=tuple(agents))
@@ -247,7 +256,7 @@ def test_dead_reckoning_carries_the_leader_over_the_latency():
     carried (ĥ = h + v·age), the follower's target is the leader's altitude *now* within the
     change of the leader's vertical speed over the age (≈ 0 on a glide): measured 0.027 m.
     0.1 m is well above that and well below the 0.72 m an undead-reckoned target would be off."""
-    tr = fly(measured_scenario(rate_hz=10.0, latency_s=0.3))
+    tr = fly(measured_scenario("scenario1.v1", rate_hz=10.0, latency_s=0.3))  # measured on v1
     T = tr.telemetry
     h = T.pivot(index="tick", columns="agent", values="h_m")
     cons = T.pivot(index="tick", columns="agent", values="h_cons_m")
@@ -255,6 +264,23 @@ def test_dead_reckoning_carries_the_leader_over_the_latency():
         gap = (cons[f] - h["A1"])[h.index >= 120].dropna()  # from 1 s: the first message
         assert len(gap) > 4000
         assert gap.abs().max() < 0.1
+    assert tr.metrics["fleet"]["touchdown_spread_s"] < 1.0  # measured 0.008 s
+
+
+@pytest.mark.xfail(strict=True, reason="open (issue 13): with the jerk bound (default J = 1 "
+                   "m/s^3) measured consensus over 10 Hz links with 0.3 s latency lands 1.34 s "
+                   "apart (J = 0: 0.008 s). Likely cause: its law's acceleration (v_law - v)/dt "
+                   "is slewed, not approached along the jerk curve; approach_accel there gives "
+                   "0.0 s but breaks measured leader-follower (61 m), so it is not the fix")
+def test_dead_reckoned_consensus_lands_together_with_the_issue13_defaults():
+    """The same flight with the shipped defaults (scenario1 = v2): dead reckoning holds
+    (0.1 m, as above) but the touchdown spread misses issue 12's 1 s."""
+    tr = fly(measured_scenario(rate_hz=10.0, latency_s=0.3))
+    T = tr.telemetry
+    h = T.pivot(index="tick", columns="agent", values="h_m")
+    cons = T.pivot(index="tick", columns="agent", values="h_cons_m")
+    for f in ("A2", "A3"):
+        assert (cons[f] - h["A1"])[h.index >= 120].dropna().abs().max() < 0.1
     assert tr.metrics["fleet"]["touchdown_spread_s"] < 1.0
 
 
