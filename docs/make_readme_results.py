@@ -2,11 +2,12 @@
 
     python docs/make_readme_results.py [--runs runs/readme] [--optimization DIR]
 
-Flies scenario1 and scenario2 with the default controller (the fuzzy allocator on the
-shipped NSGA-II vector), with the hand-tuned vector it replaced and with the PID baseline;
+Flies scenario1 and scenario2 (their latest versions: the issue-13 approach configuration) with
+the default controller (the fuzzy allocator on the shipped NSGA-II vector), with the hand-tuned
+vector and with the PID baseline, and the paper's configuration (scenario1.v1, scenario2.v1)
+with the default vector; flies scenario3 (an elevator jammed at trim) and its hard-over variant;
 copies the default runs' figures to docs/figures/, and prints the Markdown tables the README
-shows (per-agent metrics of both scenarios, and `coland compare` of the three
-controllers). With ``--optimization DIR`` (the folder of the `coland optimize` run that produced
+shows (per-agent metrics of each scenario, and `coland compare` of the runs). With ``--optimization DIR`` (the folder of the `coland optimize` run that produced
 the tuned vector) it also copies that run's Pareto-front figure (`coland pareto DIR` draws it).
 """
 
@@ -28,7 +29,8 @@ AGENT_COLS = (("termination", "termination", "s"), ("touchdown_time_s", "t_td [s
               ("max_load_factor_g", "max n [g]", ".3f"),
               ("max_alpha_dev_deg", "max abs α−α_trim [deg]", ".2f"),
               ("overshoot_pct", "overshoot [%]", ".1f"), ("rise_time_s", "rise [s]", ".1f"),
-              ("min_obstacle_clearance_m", "clearance [m]", ".1f"))
+              ("min_obstacle_clearance_m", "clearance [m]", ".1f"),
+              ("tvc_moment_share", "nozzle share", ".2f"))
 
 
 def agent_table(metrics: dict) -> str:
@@ -65,12 +67,15 @@ def main() -> None:
     if args.runs.exists():
         shutil.rmtree(args.runs)
     rows = []
-    for name in ("scenario1", "scenario2"):
-        for label, ctl, params in CONTROLLERS:
+    for name in ("scenario1", "scenario2", "scenario1.v1", "scenario2.v1", "scenario3",
+                 "scenario3-hardover"):
+        paper = name.endswith(".v1")
+        for label, ctl, params in CONTROLLERS[:1] if paper or name.startswith("scenario3") \
+                else CONTROLLERS:
             res = run_scenario(name, out=args.runs / f"{name}-{label}", controller=ctl,
                                params=params)
             rows.append(summarize(res.run_dir))
-            if params is None and ctl == "fuzzy":  # the default controller
+            if params is None and ctl == "fuzzy" and not paper:  # the default controller
                 for png in sorted((res.run_dir / "figures").glob("*.png")):
                     shutil.copy(png, HERE / "figures" / f"{name}_{png.name}")
                 print(f"### {name} (fuzzy allocator, default)\n\n{agent_table(res.metrics)}\n")
