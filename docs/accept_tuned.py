@@ -44,8 +44,9 @@ SLACK = _gate.SLACK
 
 
 def gates(x: np.ndarray, ref: dict | None = None) -> dict:
-    """The gate values of one vector on both shipped scenarios (``coland.tuning.gate``)."""
-    return _gate.gates(x, _gate.gate_scenarios(), ref)
+    """The gate values of one vector on both shipped scenarios as they were when the shipped
+    vector was chosen (v1, the paper's configuration; ``coland.tuning.gate``)."""
+    return _gate.gates(x, _gate.gate_scenarios(("scenario1.v1", "scenario2.v1")), ref)
 
 
 def passes(g: dict, ref: dict) -> bool:

@@ -138,7 +138,7 @@ def scenario_text() -> str:
     assert text.count(shipped) == 1, "scenario1 names its longitudinal controller once"
     custom = "".join(f"{k} = {v!r}\n" for k, v in GAINS.items())
     # the fuzzy allocator's own table would have no effect with another controller: drop it
-    text = re.sub(r"\[controller\.fuzzy\]\n(?:[^\n\[]+\n)*", "", text)
+    text = re.sub(r"(?m)^\[controller\.fuzzy\]\n(?:[^\n\[]+\n)*", "", text)
     return text.replace(shipped, f'longitudinal = "{TARGET}"') + f"\n[controller.custom]\n{custom}"
 
 

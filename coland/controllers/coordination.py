@@ -142,6 +142,10 @@ MODES = ("none", "consensus", "leader_follower")
 FEEDBACKS = ("reference", "measured")
 
 
+DEFAULT_JERK_MPS3 = 1.0
+"""The reference-feedback jerk bound when ``max_jerk_mps3`` is omitted [m/s³] (module note)."""
+
+
 @dataclass(frozen=True)
 class CoordinationConfig:
     """The coordination layer (``[coordination]``): which law, who leads, over which graph.
@@ -185,11 +189,13 @@ class CoordinationConfig:
                                        doc="sink the flare aims for at touchdown [m/s]")
     gear_height_m: float = ranged(0.32, 0.0, 10.0, doc="CG height above the wheels [m]")
     gamma_lead_s: float = ranged(1.0, 0.0, 10.0, doc="path-reference lead τ [s]")
-    max_jerk_mps3: float = ranged(1.0, 0.0, 1000.0,
-                                  doc="reference vertical jerk bound J: the reference's "
-                                      "acceleration slews at most J·dt per tick, so the path "
-                                      "reference γ_ref is continuous [m/s³] (0 = off: the "
-                                      "acceleration may jump to ±max_accel_mps2 in one tick)")
+    max_jerk_mps3: float | None = ranged(
+        None, 0.0, 1000.0,
+        doc="reference vertical jerk bound J: the reference's acceleration slews at most J·dt "
+            "per tick, so the path reference γ_ref is continuous [m/s³] (0 = off: the "
+            "acceleration may jump to ±max_accel_mps2 in one tick; omitted: 1 m/s³ under "
+            "reference feedback, off under measured feedback, whose law has no jerk-aware "
+            "feed-forward yet)")
     feedback: str = choice("reference", FEEDBACKS,
                            doc="what the laws act on: 'reference' (the references agree, the "
                                "paper's figures) or 'measured' (each agent on its measured state "
@@ -235,6 +241,17 @@ class CoordinationConfig:
         if self.consensus_time_s > 0.0 and self.mode == "consensus":
             return fitted_gain(A, leader, self.consensus_time_s, dt_s, max_gain=10.0)
         return self.k_consensus_ps
+
+    @property
+    def jerk_mps3(self) -> float:
+        """The jerk bound flown [m/s³] (0 = off): ``max_jerk_mps3``, or when it is omitted
+        :data:`DEFAULT_JERK_MPS3` under reference feedback and off under measured feedback
+        (measured.py's law only slews its acceleration: with the bound, a dead-reckoned
+        consensus landed 1.34 s apart against 0.008 s without it, and 20 agents on a chain
+        34 s apart)."""
+        if self.max_jerk_mps3 is not None:
+            return self.max_jerk_mps3
+        return DEFAULT_JERK_MPS3 if self.feedback == "reference" else 0.0
 
     def errors(self, agent_ids: Sequence[str], prefix: str = "coordination.",
                positions: Sequence[Sequence[float]] | None = None) -> list[str]:
@@ -510,7 +527,7 @@ class Coordinator:
                                P.max_accel_mps2, tau, P.touchdown_sink_mps * tau,
                                P.gear_height_m, sink_g, P.flare_height_m, P.gamma_lead_s,
                                1.0 if P.consensus_time_s > 0.0 else 0.0,
-                               P.max_jerk_mps3 if P.max_jerk_mps3 > 0.0 else math.inf])
+                               P.jerk_mps3 if P.jerk_mps3 > 0.0 else math.inf])
         self._ob = (np.zeros(5) if obstacle is None
                     else np.array([1.0, obstacle[0], obstacle[1], 0.5 * obstacle[2],
                                    obstacle[3]]))

@@ -195,7 +195,11 @@ def test_approach_along_the_jerk_curve_lands_on_the_target_velocity(gap):
 
 def test_bound_is_a_validated_field():
     sc = load_scenario("scenario1")
-    assert sc.coordination.max_jerk_mps3 == 1.0, "the issue-13 default: 1 m/s^3"
+    assert sc.coordination.max_jerk_mps3 is None, "omitted in the v2 file"
+    assert sc.coordination.jerk_mps3 == 1.0, "the issue-13 default: 1 m/s^3 (reference feedback)"
+    measured = dataclasses.replace(sc.coordination, feedback="measured")
+    assert measured.jerk_mps3 == 0.0, "omitted under measured feedback: off"
+    assert dataclasses.replace(measured, max_jerk_mps3=0.5).jerk_mps3 == 0.5, "given: flown"
     assert load_scenario("scenario1.v1").coordination.max_jerk_mps3 == 0.0, "v1 pins it off"
     with pytest.raises(ScenarioError, match="coordination.max_jerk_mps3"):
         sc.replace(coordination=dataclasses.replace(sc.coordination, max_jerk_mps3=-1.0))
