@@ -7,7 +7,8 @@ the default controller (the fuzzy allocator on the shipped NSGA-II vector), with
 vector and with the PID baseline, and the paper's configuration (scenario1.v1, scenario2.v1)
 with the default vector; flies scenario3 (an elevator jammed at trim) and its hard-over variant;
 copies the default runs' figures to docs/figures/, and prints the Markdown tables the README
-shows (per-agent metrics of each scenario, and `coland compare` of the runs). With ``--optimization DIR`` (the folder of the `coland optimize` run that produced
+shows (per-agent metrics of each scenario, and `coland compare` of the runs). With
+``--optimization DIR`` (the folder of the `coland optimize` run that produced
 the tuned vector) it also copies that run's Pareto-front figure (`coland pareto DIR` draws it).
 """
 

@@ -267,15 +267,14 @@ def test_dead_reckoning_carries_the_leader_over_the_latency():
     assert tr.metrics["fleet"]["touchdown_spread_s"] < 1.0  # measured 0.008 s
 
 
-@pytest.mark.xfail(strict=True, reason="open (issue 13): with the jerk bound (default J = 1 "
-                   "m/s^3) measured consensus over 10 Hz links with 0.3 s latency lands 1.34 s "
-                   "apart (J = 0: 0.008 s). Likely cause: its law's acceleration (v_law - v)/dt "
-                   "is slewed, not approached along the jerk curve; approach_accel there gives "
-                   "0.0 s but breaks measured leader-follower (61 m), so it is not the fix")
 def test_dead_reckoned_consensus_lands_together_with_the_issue13_defaults():
-    """The same flight with the shipped defaults (scenario1 = v2): dead reckoning holds
-    (0.1 m, as above) but the touchdown spread misses issue 12's 1 s."""
-    tr = fly(measured_scenario(rate_hz=10.0, latency_s=0.3))
+    """The same flight with the shipped defaults (scenario1 = v2): dead reckoning holds (0.1 m,
+    as above) and the agents land within issue 12's 1 s. Under measured feedback an omitted
+    jerk bound is off (``CoordinationConfig.jerk_mps3``): with J = 1 m/s³ this flight landed
+    1.34 s apart, since measured.py's law only slews its acceleration."""
+    sc = measured_scenario(rate_hz=10.0, latency_s=0.3)
+    assert sc.coordination.max_jerk_mps3 is None and sc.coordination.jerk_mps3 == 0.0
+    tr = fly(sc)
     T = tr.telemetry
     h = T.pivot(index="tick", columns="agent", values="h_m")
     cons = T.pivot(index="tick", columns="agent", values="h_cons_m")

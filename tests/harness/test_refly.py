@@ -62,7 +62,8 @@ def test_manifest_holds_every_field_of_every_component(first_run):
     m = json.loads((res.run_dir / "manifest.json").read_text(encoding="utf-8"))
     sc = load_scenario("scenario2")
     # None in scenario2: absent from the document
-    optional = {"obstacle", "sensors", "agents.sensor_bias", "coordination.links"}
+    optional = {"obstacle", "sensors", "agents.sensor_bias", "coordination.links",
+                "coordination.max_jerk_mps3"}  # omitted: the feedback's default bound
     assert _paths(m["scenario"]) >= _fields(sc) - optional | {"obstacle.x_m"}, (
         "every field of every component is in the manifest, defaults included")
     assert m["scenario_source"] == "scenario2.v2", "the shipped version it came from (latest)"
