@@ -22,9 +22,10 @@ from __future__ import annotations
 import argparse
 import cProfile
 import dataclasses
-import pstats
 import statistics
 import time
+
+import profile_groups  # bench/profile_groups.py (the bench folder is on sys.path)
 
 from coland.harness.scenario import load_scenario
 from coland.harness.simulator import Fleet, Simulator
@@ -82,15 +83,7 @@ def profile_shares(fleet: Fleet, sc) -> dict[str, float]:
     prof.enable()
     closed_loop(fleet, sc)
     prof.disable()
-    st = pstats.Stats(prof).stats  # (file, line, fn) -> (cc, nc, tt, ct, callers)
-    total = sum(v[2] for v in st.values())
-    out = {g: 0.0 for g, _ in GROUPS} | {"simulator loop + rest": 0.0}
-    for (file, _, fn), v in st.items():
-        where = f"{file} {fn}"
-        group = next((g for g, keys in GROUPS if any(k in where for k in keys)),
-                     "simulator loop + rest")
-        out[group] += v[2] / total
-    return out
+    return profile_groups.shares(prof, GROUPS, "simulator loop + rest")
 
 
 def main() -> None:

@@ -35,6 +35,7 @@ import statistics
 import time
 
 import numpy as np
+import profile_groups  # bench/profile_groups.py (the bench folder is on sys.path)
 
 from coland.controllers.fuzzy import spec, surface
 from coland.harness.scenario import load_scenario
@@ -103,7 +104,6 @@ def profile(scenarios, backend: str) -> dict[str, float]:
     """Shares of one evaluation's profiled own time by where it is spent (:data:`GROUPS`,
     first match of the file name; the rest is the harness's loop and Python)."""
     import cProfile
-    import pstats
 
     scs = [with_backend(s, backend) for s in scenarios]
     cache: dict = {}
@@ -113,15 +113,7 @@ def profile(scenarios, backend: str) -> dict[str, float]:
     prof.enable()
     evaluate_one(spec.DEFAULT, scs, cache)
     prof.disable()
-    st = pstats.Stats(prof).stats
-    total = sum(v[2] for v in st.values())
-    out = {g: 0.0 for g, _ in GROUPS} | {"harness loop + rest": 0.0}
-    for (file, _, fn), v in st.items():
-        where = f"{file} {fn}"
-        group = next((g for g, keys in GROUPS if any(k in where for k in keys)),
-                     "harness loop + rest")
-        out[group] += v[2] / total
-    return out
+    return profile_groups.shares(prof, GROUPS, "harness loop + rest")
 
 
 def hms(s: float) -> str:
