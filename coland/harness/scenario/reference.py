@@ -179,8 +179,8 @@ def starting_file(name: str, n_agents: int) -> str:
     ic = AgentIC(id="x", altitude_m=1.0)
     return f"""# {name}: {n_agents} aircraft. Written by `coland scenario new`; every field is
 # documented in docs/scenario-reference.md. Omitted fields take the recommended defaults: the
-# tuned fuzzy allocator, consensus over a complete graph led by the first agent, the flare,
-# obstacle avoidance.
+# tuned fuzzy allocator (allocation by moment), the managed speed brake, consensus over a
+# complete graph led by the first agent, a jerk-limited reference, the flare, obstacle avoidance.
 name = "{name}"
 description = "{n_agents} aircraft from {top - 50.0 * (n_agents - 1):.0f}-{top:.0f} m"
 duration_s = 400.0         # simulated time limit [s]
