@@ -148,6 +148,7 @@ def test_symmetry(cases: dict) -> None:
                                rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow  # ~7.5 s; the default suite keeps the engine-vs-reference equality
 @pytest.mark.parametrize("name", list(SYSTEMS))
 def test_per_row_parameters(name: str) -> None:
     """One engine call over 6 rows with 6 different parameter vectors equals, row by row, the
@@ -242,6 +243,7 @@ def _monotone_rows(fis: spec.FisDef, rng: np.random.Generator, n: int) -> np.nda
     return rows
 
 
+@pytest.mark.slow  # ~5 s
 @pytest.mark.parametrize("name", list(SYSTEMS))
 def test_monotone_along_input_1(name: str) -> None:
     """Increasing x1 with x2 fixed never decreases the output, for input σ ratio ≥ 0.5 and

@@ -58,6 +58,7 @@ def _spec_cols():
     return ProblemSpec(decision="extended", tracking=True, samples=({},), groups=(0,))
 
 
+@pytest.mark.slow  # ~3.7 s; the paper problem's resume equality stays in the default suite
 def test_two_plus_one_resumed_generations_equal_three_straight(straight, low, tmp_path):
     out = tmp_path / "resumed"
     optimize([low], SETTINGS, out, workers=1, progress=False, telemetry="none",

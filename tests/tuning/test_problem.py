@@ -103,6 +103,7 @@ def test_pymoos_evaluator_stores_the_evaluations_on_the_individuals(low):
     assert [ind.get("reason") for ind in pop] == [e.reason for e in got]
 
 
+@pytest.mark.slow  # ~2.9 s (spawns a pool)
 def test_results_do_not_depend_on_the_worker_count(low):
     X = _random(4, 7)
     X[2] = spec.DEFAULT

@@ -150,6 +150,7 @@ def test_robust_samples_count_landings_against_the_reference(low):
     assert e.raw["landed"] == 1.0 and e.G[-1] == 1.0 and "robust" in e.reason
 
 
+@pytest.mark.slow  # ~2.5 s (spawns a pool)
 def test_same_x_same_evaluation_in_a_process_pool_and_in_process(low):
     from coland.tuning.executors import InProcessExecutor, PoolExecutor
     from coland.tuning.robust import FlySpec
