@@ -11,13 +11,18 @@ from coland.controllers.fuzzy.config import params_vector
 from coland.records.telemetry_csv import read_telemetry
 
 
-@pytest.fixture(scope="module")
-def fuzzy_run(tmp_path_factory, shipped_flights):
-    out = tmp_path_factory.mktemp("runs") / "s1"
-    flight = shipped_flights["scenario1"]
+def _written(tmp_path_factory, shipped_flights, name: str) -> RunResult:
+    """The shipped flight ``name`` written as a run folder (no figures)."""
+    out = tmp_path_factory.mktemp("runs") / name
+    flight = shipped_flights[name]
     write_run(flight, out, figures=False)
     return RunResult(flight.scenario, flight.telemetry, flight.metrics, flight.manifest, out,
                      flight)
+
+
+@pytest.fixture(scope="module")
+def fuzzy_run(tmp_path_factory, shipped_flights):
+    return _written(tmp_path_factory, shipped_flights, "scenario1")
 
 
 def test_shipped_scenario1_flies_the_fuzzy_allocator_with_the_default_vector(fuzzy_run):
@@ -38,11 +43,7 @@ def test_actuators_stay_in_range_and_nothing_is_nan(fuzzy_run):
 @pytest.fixture(scope="module")
 def exact_run(tmp_path_factory, shipped_flights):
     """scenario1.v1: the same flight on the exact engine (v1 pins backend = "fast")."""
-    out = tmp_path_factory.mktemp("runs") / "s1v1"
-    flight = shipped_flights["scenario1.v1"]
-    write_run(flight, out, figures=False)
-    return RunResult(flight.scenario, flight.telemetry, flight.metrics, flight.manifest, out,
-                     flight)
+    return _written(tmp_path_factory, shipped_flights, "scenario1.v1")
 
 
 def _logged(run: RunResult):
