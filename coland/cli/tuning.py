@@ -51,6 +51,12 @@ _DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks t
 @click.option("--tracking/--no-tracking", "tracking", default=None,
               show_default="the --problem's",
               help="Bound the whole-flight ISE of h - h_ref at the hand-tuned vector's level.")
+@click.option("--initial", "initial", multiple=True, type=click.Choice(("tuned", "hand-tuned")),
+              show_default="the --problem's: none (paper), tuned and hand-tuned (issue13)",
+              help="A shipped vector to put into the first population (repeatable; the rest "
+                   "is uniform random).")
+@click.option("--random-start", "random_start", is_flag=True, default=False,
+              help="Start from a uniform random population only (no --initial vectors).")
 @click.option("--pop", type=int, default=_TABLE3["pop"], show_default=True,
               help="Population size (Table 3).")
 @click.option("--gens", type=int, default=_TABLE3["gens"], show_default=True,
@@ -94,7 +100,8 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                  out: Path | None, resume_dir: Path | None, telemetry: str,
                  progress: bool | None, preset: str = _DEFAULT_PRESET,
                  decision: str | None = None, robust: str | None = None,
-                 score: str | None = None, tracking: bool | None = None) -> None:
+                 score: str | None = None, tracking: bool | None = None,
+                 initial: tuple[str, ...] = (), random_start: bool = False) -> None:
     """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
 
     --problem issue13 also bounds whole-flight tracking at the hand-tuned vector's level, flies
@@ -134,7 +141,8 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                 given = [flag.get(name, f"--{name.replace('_', '-')}")
                          for name in ("scenarios", "pop", "seed", "eta_c", "eta_m", "pm", "pc",
                                       "out", "telemetry", "preset", "decision", "robust",
-                                      "score", "tracking") if _given(name)]
+                                      "score", "tracking", "initial", "random_start")
+                         if _given(name)]
                 if given:
                     raise Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
                                 f"are in {resume_dir / 'optimize.json'})")
@@ -146,10 +154,11 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                                     prob_mutation_var=pm, prob_crossover=pc, seed=seed)
                 _check_settings(settings)
                 scs, problem = _problem(scenarios, preset, decision, robust, score, tracking)
+                start = _start(preset, initial, random_start, pop)
                 folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
                 res = optimize(scs, settings, folder, workers=workers, dask=dask,
                                progress=_show(progress), telemetry=telemetry,
-                               problem=problem)
+                               problem=problem, initial=start)
     except (ScenarioError, OptimizeError) as exc:
         raise Fail(str(exc)) from None
     except KeyboardInterrupt as exc:
@@ -180,6 +189,21 @@ def _problem(scenarios: tuple[str, ...], preset: str, decision: str | None,
         return scs, make_spec(scs, **kw)
     except ProblemError as exc:
         raise Fail(f"--problem {preset}: {exc}") from None
+
+
+def _start(preset: str, initial: tuple[str, ...], random_start: bool,
+           pop: int) -> tuple[str, ...]:
+    """The shipped vectors that start the first population (the --problem's unless given)."""
+    from coland.tuning.problem_spec import PRESETS
+
+    if random_start and initial:
+        raise Fail("--random-start: cannot be given with --initial")
+    start = () if random_start else (initial or tuple(PRESETS[preset]["initial"]))
+    if len(set(start)) != len(start):
+        raise Fail(f"--initial: {start[0]!r} given twice")
+    if len(start) > pop:
+        raise Fail(f"--initial: {len(start)} vectors for --pop {pop}")
+    return start
 
 
 def _given(name: str) -> bool:

@@ -89,7 +89,7 @@ from coland.tuning.history import (
     write_table,
 )
 from coland.tuning.problem import LandingProblem
-from coland.tuning.problem_spec import PAPER, ProblemSpec, from_json, hand_tuned_x
+from coland.tuning.problem_spec import PAPER, ProblemSpec, from_json, hand_tuned_x, initial_x
 from coland.tuning.robust import measure_reference
 from coland.tuning.runs import (
     DEFAULT_TELEMETRY,
@@ -123,7 +123,8 @@ class OptimizeResult:
 def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path, *,
              workers: int | None = None, dask: str | None = None,
              executor: Executor | None = None, progress: bool = True,
-             telemetry: str = "pareto", problem: ProblemSpec | None = None) -> OptimizeResult:
+             telemetry: str = "pareto", problem: ProblemSpec | None = None,
+             initial: Sequence[str] = ()) -> OptimizeResult:
     """Run NSGA-II for ``settings.n_gen`` generations into the new folder ``out``.
 
     Args:
@@ -145,6 +146,9 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
             paper's, the hand-tuned vector is flown first on its set (in this process) and its
             values recorded as ``problem.reference`` in ``optimize.json`` (the tracking bound,
             the robust landings, the hypervolume's normalisation).
+        initial: Shipped vectors (``spec.SHIPPED`` names) that start the first population
+            (:func:`.problem_spec.initial_x`; extras: the first scenario's values); recorded in
+            ``optimize.json`` as ``initial`` (names and rows) for a resume and the provenance.
 
     Raises:
         OptimizeError: Invalid settings, workers, telemetry or folder; a Dask scheduler that
@@ -168,6 +172,8 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
             ref = measure_reference(nominal, sp, hand_tuned_x(sp, nominal[0]))
             sp = dataclasses.replace(sp, reference=ref)
         lp = LandingProblem(nominal, problem=sp)
+        x0 = initial_x(sp, nominal[0], list(initial)) if initial else None
+        algorithm = make_algorithm(settings, x0)
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
     ex, owned = _executor(workers, dask, executor)
@@ -182,12 +188,13 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
         if owned:
             ex.close()
         raise
-    algorithm = make_algorithm(settings)
     algorithm.setup(lp, termination=MaximumGenerationTermination(settings.n_gen),
                     seed=settings.seed)
     state = {"format": FORMAT, "version": VERSION, "settings": asdict(settings),
              "seed": settings.seed, "scenarios": records,
              **({} if sp.is_paper else {"problem": sp.to_json()}),
+             **({} if x0 is None else {"initial": {"names": list(initial),
+                                                   "x": x0.tolist()}}),
              "versions": _versions(), "created_utc": _now(),
              "target_generations": settings.n_gen, "generations_done": 0, "n_eval": 0,
              "finished": False, "telemetry": telemetry,
@@ -330,7 +337,10 @@ def load_algorithm(folder: str | Path) -> tuple[dict[str, Any], NSGA2, int]:
                                  problem=sp)
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
-    algorithm = make_algorithm(settings)
+    try:
+        algorithm = make_algorithm(settings, _initial(state, problem.n_var, st))
+    except OptimizeError as exc:
+        raise OptimizeError(f"{st}: {exc}") from None
     planned = max(state.get("target_generations", settings.n_gen), done, 1)
     algorithm.setup(problem, termination=MaximumGenerationTermination(planned),
                     seed=settings.seed)
@@ -340,6 +350,21 @@ def load_algorithm(folder: str | Path) -> tuple[dict[str, Any], NSGA2, int]:
         except checkpoint.CheckpointError as exc:
             raise OptimizeError(f"{folder / CHECKPOINT}: {exc}") from None
     return state, algorithm, done
+
+
+def _initial(state: dict[str, Any], n_var: int, where: Path) -> np.ndarray | None:
+    """The first population's given rows recorded in ``state`` (None: a random start)."""
+    rec = state.get("initial")
+    if rec is None:
+        return None
+    try:
+        x = np.array(rec["x"], dtype=float)
+        ok = x.ndim == 2 and x.shape[1] == n_var and np.all(np.isfinite(x))
+    except (KeyError, TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise OptimizeError(f"{where}: initial: expected rows of {n_var} finite numbers")
+    return x
 
 
 def _executor(workers: int | None, dask: str | None,

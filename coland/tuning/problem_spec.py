@@ -41,10 +41,15 @@ Choices (and why):
   ``controller.fuzzy.k_h_degpm`` [0.1, 1.0] (shipped 0.3; below 0.1 the altitude loop's time
   constant exceeds 10 s, Table 2's settling window ``requirements.SETTLE_S``; above 1.0 our
   choice) and the path lead ``coordination.gamma_lead_s`` [0, 3] s (shipped 1.0; the schema
-  allows [0, 10]; 3 × shipped is our choice). They are applied to every scenario of the set
-  as overrides of those fields, validated by the scenario schema. Per-side spans were not
-  added (the FIS span variables are shared by both sides in spec; splitting them means a
-  controller change).
+  allows [0, 10]; 3 × shipped is our choice) and the moment allocation's reference thrust
+  ``controller.fuzzy.tvc_ref_thrust_n`` [40, 320] N (shipped 120; the nozzle's moment per
+  unit FIS output is l·T_ref, so T_ref sets how much of the pitch moment the nozzle is asked
+  for: measured on scenario1.v2 with the shipped vector, J1 + J2 = 17.7 / 15.3 / 14.0 / 15.1 /
+  17.1 deg²·s at 80 / 120 / 200 / 260 / 320 N; below 40 N the nozzle is nearly idle, 2 × the
+  maximum thrust is the top; it needs ``allocation = "moment"``). They are applied to every
+  scenario of the set as overrides of those fields, validated by the scenario schema.
+  Per-side spans were not added (the FIS span variables are shared by both sides in spec;
+  splitting them means a controller change).
 
 Hypervolume (history's ``hv`` column): pymoo's ``HV`` of the feasible front of every evaluation
 so far, on F normalised by the hand-tuned vector's F (``problem.reference.F``), reference point
@@ -87,6 +92,8 @@ EXTRA_VARIABLES: tuple[ExtraVariable, ...] = (
                   "altitude error -> gamma command [deg/m]"),
     ExtraVariable("gamma_lead_s", ("coordination", "gamma_lead_s"), 0.0, 3.0,
                   "path-reference lead [s]"),
+    ExtraVariable("tvc_ref_thrust_n", ("controller", "fuzzy", "tvc_ref_thrust_n"), 40.0, 320.0,
+                  "moment allocation's reference thrust T_ref [N]"),
 )
 
 DECISION_SETS: dict[str, tuple[ExtraVariable, ...]] = {"paper": (), "extended": EXTRA_VARIABLES}
@@ -109,13 +116,19 @@ ROBUST_SETS: dict[str, tuple[tuple[str, str, Any], ...]] = {
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"scenarios": ("scenario1",), "decision": "paper", "robust": "none",
-              "score": "mean", "tracking": False},
+              "score": "mean", "tracking": False, "initial": ()},
     "issue13": {"scenarios": ("scenario1", "scenario2"), "decision": "extended",
-                "robust": "issue13", "score": "mean", "tracking": True},
+                "robust": "issue13", "score": "mean", "tracking": True,
+                "initial": ("tuned", "hand-tuned")},
 }
 """Named problems of ``coland optimize --problem``: ``paper`` is what the shipped tuned vector
 (``controllers/fuzzy/tuned.json``, optimised before issue 13) was tuned on; ``issue13`` is
-issue 13's problem (both scenarios, the robust set, the tracking bound, the extended vector)."""
+issue 13's problem (both scenarios, the robust set, the tracking bound, the extended vector).
+``initial`` names the shipped vectors (:data:`coland.controllers.fuzzy.spec.SHIPPED`) put into
+the first population (:func:`initial_x`; the rest is uniform random as in the paper): issue 13's
+run starts from what is known to fly, so its front can only improve on it (measured: from a
+random start, none of 48 evaluations of the issue-13 problem reached the hand-tuned vector's F).
+The paper's problem keeps a random start (Table 3)."""
 
 DEFAULT_PRESET = "paper"
 """``coland optimize``'s default problem: the one the shipped default vector was tuned on
@@ -230,6 +243,13 @@ def make_spec(scenarios: Sequence[Scenario], *, decision: str = "paper", robust:
                 tracking_slack=tracking_slack).check()
     from coland.harness.scenario.dispersion import sample_scenario
 
+    if any(v.name == "tvc_ref_thrust_n" for v in DECISION_SETS[decision]):
+        for sc in scenarios:
+            if sc.controller.fuzzy.allocation != "moment":
+                raise ProblemError(
+                    f"decision {decision!r}: tvc_ref_thrust_n needs allocation = \"moment\"; "
+                    f"{sc.name} has {sc.controller.fuzzy.allocation!r} (use --decision paper "
+                    f"or a scenario with moment allocation)")
     names = [sc.name for sc in scenarios]
     samples: list[dict[str, Any]] = []
     groups: list[int] = []
@@ -278,6 +298,30 @@ def hand_tuned_x(sp: ProblemSpec, scenario: Scenario) -> np.ndarray:
     return np.concatenate([spec.HAND_TUNED, extra])
 
 
+def initial_x(sp: ProblemSpec, scenario: Scenario, names: Sequence[str]) -> np.ndarray:
+    """The shipped vectors ``names`` in ``sp``'s x order, one row each (extras: ``scenario``'s
+    own values, as for :func:`hand_tuned_x`).
+
+    Raises:
+        ProblemError: an unknown name, a repeated one, or a row outside the decision bounds.
+    """
+    rows = []
+    for name in names:
+        if name not in spec.SHIPPED:
+            raise ProblemError(f"initial: unknown vector {name!r} (expected one of "
+                               f"{', '.join(spec.SHIPPED)})")
+        if names.count(name) > 1:
+            raise ProblemError(f"initial: {name!r} given twice")
+        x = hand_tuned_x(sp, scenario)
+        x[:len(spec.NAMES)] = spec.shipped_vector(name)
+        bad = [n for n, v, lo, hi in zip(sp.names, x, sp.lower, sp.upper, strict=True)
+               if not lo <= v <= hi]
+        if bad:
+            raise ProblemError(f"initial: {name!r}: {bad[0]} is outside its bounds")
+        rows.append(x)
+    return np.array(rows, dtype=float).reshape(len(rows), len(sp.names))
+
+
 def decision_of(n_var: int) -> ProblemSpec:
     """A spec whose decision subset has ``n_var`` variables (run folders of a history row)."""
     for name, extras in DECISION_SETS.items():
@@ -301,5 +345,5 @@ def with_extras(sc: Scenario, sp: ProblemSpec, x: np.ndarray) -> Scenario:
 
 __all__ = ["DECISION_SETS", "DEFAULT_PRESET", "EXTRA_VARIABLES", "HV_REF_POINT", "PAPER",
            "PRESETS", "ROBUST_SETS", "SCORES", "ExtraVariable", "ProblemError", "ProblemSpec",
-           "decision_of", "from_json", "hand_tuned_x", "make_spec", "sample_scenarios",
+           "decision_of", "from_json", "hand_tuned_x", "initial_x", "make_spec", "sample_scenarios",
            "with_extras"]

@@ -39,7 +39,7 @@ def test_the_run_records_its_problem_and_the_hand_tuned_reference(straight):
     p = state["problem"]
     assert p["decision"] == "extended" and p["tracking"] is True and len(p["samples"]) == 1
     ref = p["reference"]
-    assert len(ref["x"]) == 13 and ref["landed"] in (0.0, 1.0)
+    assert len(ref["x"]) == 14 and ref["landed"] in (0.0, 1.0)
     assert np.array(ref["flights"]).shape == (2, 3), "nominal and sample: J1, J2, ISE_h"
     assert ref["F"] == pytest.approx(np.array(ref["flights"])[0, :2].tolist())
     h = hist.read_history(straight.history)
@@ -69,7 +69,7 @@ def test_two_plus_one_resumed_generations_equal_three_straight(straight, low, tm
     b = hist.read_history(again.history)[cols]
     pd.testing.assert_frame_equal(a, b, check_exact=True)
     _, algo, _ = load_algorithm(out)
-    assert algo.problem.n_var == 13 and algo.problem.spec.reference is not None
+    assert algo.problem.n_var == 14 and algo.problem.spec.reference is not None
 
 
 def test_a_bad_problem_record_refuses_the_resume_in_one_line(straight, tmp_path):
@@ -97,7 +97,8 @@ def test_pareto_choose_without_gate_writes_the_ten_and_the_scenario_fields(strai
     assert x.shape == (10,)
     assert set(prov["scenario_fields"]) == {"controller.fuzzy.k_q_s",
                                             "controller.fuzzy.k_h_degpm",
-                                            "coordination.gamma_lead_s"}
+                                            "coordination.gamma_lead_s",
+                                            "controller.fuzzy.tvc_ref_thrust_n"}
     assert prov["problem"]["decision"] == "extended" and prov["problem"]["n_samples"] == 1
     assert "--no-gate" in prov["command"] and (out / "pareto.png").is_file()
     assert "--decision extended --robust none --score mean --tracking" in \
@@ -109,11 +110,15 @@ def test_gate_only_with_choose(straight, capsys):
     assert code == 2 and "--gate: only with --choose" in err
 
 
-def test_cli_problem_options_reach_optimize_json_and_resume_refuses_them(short_file, tmp_path,
-                                                                         capsys):
+def test_cli_problem_options_reach_optimize_json_and_resume_refuses_them(tmp_path, capsys):
+    from importlib import resources
+
+    text = resources.files("coland.scenarios").joinpath("scenario1.v2.toml").read_text()
+    short = tmp_path / "short.toml"  # the extended vector's T_ref needs moment allocation (v2)
+    short.write_text(text.replace("duration_s = 320.0", "duration_s = 20.0"))
     out = tmp_path / "cli"
     code, stdout, err = cli_entry(["optimize", "--problem", "issue13", "--robust", "none",
-                                   "--scenario", str(short_file), "--pop", "4", "--gens", "1",
+                                   "--scenario", str(short), "--pop", "4", "--gens", "1",
                                    "--workers", "1", "--telemetry", "none", "--out", str(out),
                                    "--no-progress"], capsys)
     assert code == 0, stdout + err
@@ -121,6 +126,12 @@ def test_cli_problem_options_reach_optimize_json_and_resume_refuses_them(short_f
     assert (p["decision"], p["robust"], p["tracking"], p["samples"]) == (
         "extended", "none", True, [])
     assert p["reference"]["ise_h"] > 0
+    state = json.loads((out / hist.STATE).read_text())
+    assert state["initial"]["names"] == ["tuned", "hand-tuned"], "issue13 starts from both"
+    code, _, err = cli_entry(["optimize", "--problem", "issue13", "--scenario", "scenario1.v1",
+                              "--out", str(tmp_path / "v1"), "--no-progress"], capsys)
+    assert code == 2 and 'tvc_ref_thrust_n needs allocation = "moment"' in err
+    assert not (tmp_path / "v1").exists()
     code, _, err = cli_entry(["optimize", "--resume", str(out), "--problem", "paper"], capsys)
     assert code == 2 and "--problem: cannot be given with --resume" in err
 

@@ -32,8 +32,8 @@ def test_a_record_without_problem_is_the_paper_and_a_spec_round_trips():
     back = from_json(sp.to_json(), "p")
     assert back == sp and not back.is_paper
     assert back.extra_constraints == ("tracking", "robust")
-    assert back.names[-3:] == ("k_q_s", "k_h_degpm", "gamma_lead_s")
-    assert back.lower.shape == back.upper.shape == (13,) and np.all(back.lower < back.upper)
+    assert back.names[-4:] == ("k_q_s", "k_h_degpm", "gamma_lead_s", "tvc_ref_thrust_n")
+    assert back.lower.shape == back.upper.shape == (14,) and np.all(back.lower < back.upper)
 
 
 @pytest.mark.parametrize(("doc", "msg"), [
@@ -70,15 +70,16 @@ def test_the_cli_default_problem_is_the_documented_one():
 
 def test_extras_are_written_into_the_scenario_fields(low):
     sp = ProblemSpec(decision="extended")
-    x = np.concatenate([spec.HAND_TUNED, [1.25, 0.45, 2.0]])
+    x = np.concatenate([spec.HAND_TUNED, [1.25, 0.45, 2.0, 210.0]])
     sc = with_extras(low, sp, x)
     assert sc.controller.fuzzy.k_q_s == 1.25 and sc.controller.fuzzy.k_h_degpm == 0.45
-    assert sc.coordination.gamma_lead_s == 2.0
+    assert sc.coordination.gamma_lead_s == 2.0 and sc.controller.fuzzy.tvc_ref_thrust_n == 210.0
     assert with_extras(low, PAPER, spec.HAND_TUNED) is low
     ref = hand_tuned_x(sp, low)
     assert list(ref[10:]) == [low.controller.fuzzy.k_q_s, low.controller.fuzzy.k_h_degpm,
-                              low.coordination.gamma_lead_s]
-    assert decision_of(13).decision == "extended" and decision_of(10).is_paper
+                              low.coordination.gamma_lead_s,
+                              low.controller.fuzzy.tvc_ref_thrust_n]
+    assert decision_of(14).decision == "extended" and decision_of(10).is_paper
     with pytest.raises(ProblemError, match="no decision subset has 11 variables"):
         decision_of(11)
 
@@ -160,7 +161,7 @@ def test_same_x_same_evaluation_in_a_process_pool_and_in_process(low):
     sp = ProblemSpec(decision="extended", tracking=True, samples=(d,), groups=(0,),
                      reference={"ise_h": 1.0, "landed": 1.0})
     rng = np.random.default_rng(3)
-    X = [sp.lower + rng.random(13) * (sp.upper - sp.lower) for _ in range(2)]
+    X = [sp.lower + rng.random(14) * (sp.upper - sp.lower) for _ in range(2)]
     a = InProcessExecutor().map(FlySpec((low,), sp), X)
     pool = PoolExecutor(2)
     pool.start()
