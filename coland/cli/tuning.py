@@ -56,6 +56,7 @@ _DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks t
               help="A shipped vector to put into the first population (repeatable; the rest "
                    "is uniform random).")
 @click.option("--random-start", "random_start", is_flag=True, default=False,
+              show_default="off: the --problem's --initial",
               help="Start from a uniform random population only (no --initial vectors).")
 @click.option("--pop", type=int, default=_TABLE3["pop"], show_default=True,
               help="Population size (Table 3).")
