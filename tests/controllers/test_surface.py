@@ -218,7 +218,8 @@ def test_allocator_surface_backend_matches_fast() -> None:
     trim[:, sig.TVC] = np.radians([0.5, -0.3, 0.0])
     out = {}
     for backend in ("fast", "surface"):
-        alloc = FuzzyAllocator(params, 0.3, 4.0, backend, 0.5)
+        alloc = FuzzyAllocator(params, 0.3, 4.0, backend=backend, k_q_s=0.5,
+                               allocation="angle")
         alloc.reset(trim)
         rs = np.random.default_rng(SEED + 5)
         us = []

@@ -81,9 +81,11 @@ class FuzzyAllocator:
     #: the telemetry columns this controller declares (:meth:`telemetry`'s columns)
     TELEMETRY = FIS_COLUMNS
 
-    def __init__(self, params: np.ndarray, k_h_degpm: float, gamma_cmd_limit_deg: float,
-                 backend: str = "fast", k_q_s: float = 0.0, allocation: str = "angle",
+    def __init__(self, params: np.ndarray, k_h_degpm: float, gamma_cmd_limit_deg: float, *,
+                 backend: str, k_q_s: float, allocation: str,
                  moment: MomentAllocation | None = None) -> None:
+        # backend, k_q_s and allocation have no defaults here: the recommended values live in
+        # one place, the scenario schema (config.FuzzyConfig), which builds this object
         if allocation not in ALLOCATIONS:
             raise ValueError(f"unknown allocation {allocation!r} (expected one of {ALLOCATIONS})")
         # allocation = "moment": the FIS outputs mean moments (``moment.py``); None: "angle"

@@ -129,8 +129,8 @@ class FuzzyConfig:
 
         moment = MomentAllocation(self.tvc_ref_thrust_n, self.thrust_max_n, self.tvc_min_ratio)
         return FuzzyAllocator(self.vector, self.k_h_degpm, self.gamma_cmd_limit_deg,
-                              self.backend, self.k_q_s, allocation=self.allocation,
-                              moment=moment)
+                              backend=self.backend, k_q_s=self.k_q_s,
+                              allocation=self.allocation, moment=moment)
 
 
 _MOMENT_FIELDS = ("tvc_ref_thrust_n", "thrust_max_n", "tvc_min_ratio")
