@@ -28,8 +28,8 @@ _DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks t
 
 @click.command("optimize")
 @click.option("--scenario", "scenarios", multiple=True, metavar="S",
-              default=(), show_default="the --problem's: scenario1 (paper), "
-                                        "scenario1 and scenario2 (issue13)",
+              default=(), show_default="the --problem's: scenario1.v1 (paper), "
+                                        "scenario1.v2 and scenario2.v2 (issue13)",
               help="Scenario to fly in every evaluation (repeatable; a .toml file or a shipped "
                    "name).")
 @click.option("--problem", "preset", type=click.Choice(_PRESETS), default=_DEFAULT_PRESET,

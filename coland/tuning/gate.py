@@ -40,7 +40,9 @@ from coland.tuning.oscillation import (
 from coland.tuning.problem_spec import decision_of, with_extras
 
 SLACK = 1.01
-GATE_SCENARIOS = ("scenario1", "scenario2")
+GATE_SCENARIOS = ("scenario1.v2", "scenario2.v2")
+"""The gate's scenarios: the two shipped ones at the version the issue-13 problem is flown on
+(problem_spec.PRESETS; the hand-tuned vector with these files' own gains is the reference)."""
 
 
 def gate_scenarios(names: Sequence[str] = GATE_SCENARIOS) -> list[Scenario]:
@@ -102,7 +104,11 @@ def failures(g: dict[str, Any], ref: dict[str, Any], names: Sequence[str]) -> li
     return bad
 
 
-def passes(g: dict[str, Any], ref: dict[str, Any], names: Sequence[str] = GATE_SCENARIOS
+GATE_NAMES = tuple(n.split(".")[0] for n in GATE_SCENARIOS)
+"""The gate scenarios' names (the ``name`` field: the keys of :func:`gates`' values)."""
+
+
+def passes(g: dict[str, Any], ref: dict[str, Any], names: Sequence[str] = GATE_NAMES
            ) -> bool:
     """Every gate of the module docstring."""
     return not failures(g, ref, names)
@@ -148,5 +154,5 @@ def finite_gate(g: dict[str, Any]) -> dict[str, Any]:
     return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in g.items()}
 
 
-__all__ = ["GATE_SCENARIOS", "SLACK", "failures", "finite_gate", "gate_scenarios",
+__all__ = ["GATE_NAMES", "GATE_SCENARIOS", "SLACK", "failures", "finite_gate", "gate_scenarios",
            "gated_check", "gates", "hand_tuned_x", "passes"]

@@ -106,24 +106,29 @@ _FAULT_A3 = {"agent": "A3", "actuator": "elevator", "kind": "loss_of_effectivene
              "loss_fraction": 0.5, "below_height_m": 150.0}
 ROBUST_SETS: dict[str, tuple[tuple[str, str, Any], ...]] = {
     "none": (),
-    "issue13": (("scenario1", "sample", ("scenario1-turbulence", 0)),
-                ("scenario1", "sample", ("scenario1-turbulence", 1)),
-                ("scenario2", "sample", ("scenario2-turbulence", 0)),
-                ("scenario2", "sample", ("scenario2-turbulence", 1)),
+    "issue13": (("scenario1", "sample", ("scenario1-turbulence.v2", 0)),
+                ("scenario1", "sample", ("scenario1-turbulence.v2", 1)),
+                ("scenario2", "sample", ("scenario2-turbulence.v2", 0)),
+                ("scenario2", "sample", ("scenario2-turbulence.v2", 1)),
                 ("scenario1", "fault", _FAULT_A3)),
 }
 """Named robust sets; an entry is used when its base scenario is among the run's scenarios."""
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "paper": {"scenarios": ("scenario1",), "decision": "paper", "robust": "none",
+    "paper": {"scenarios": ("scenario1.v1",), "decision": "paper", "robust": "none",
               "score": "mean", "tracking": False, "initial": ()},
-    "issue13": {"scenarios": ("scenario1", "scenario2"), "decision": "extended",
+    "issue13": {"scenarios": ("scenario1.v2", "scenario2.v2"), "decision": "extended",
                 "robust": "issue13", "score": "mean", "tracking": True,
                 "initial": ("tuned", "hand-tuned")},
 }
 """Named problems of ``coland optimize --problem``: ``paper`` is what the shipped tuned vector
 (``controllers/fuzzy/tuned.json``, optimised before issue 13) was tuned on; ``issue13`` is
 issue 13's problem (both scenarios, the robust set, the tracking bound, the extended vector).
+The scenarios and samples are pinned to versions: ``paper`` to scenario1.v1 (the configuration
+the shipped ``tuned`` vector was tuned on), ``issue13`` to the v2 files (the moment allocation
+and speed brake with the scenario schema's default gains, where the hand-tuned reference is
+flown); an unversioned name would move to a newer file, and a problem would change under its
+recorded command.
 ``initial`` names the shipped vectors (:data:`coland.controllers.fuzzy.spec.SHIPPED`) put into
 the first population (:func:`initial_x`; the rest is uniform random as in the paper): issue 13's
 run starts from what is known to fly, so its front can only improve on it (measured: from a

@@ -307,5 +307,5 @@ def test_help_shows_every_default_and_the_cost_of_a_paper_scale_run(tmp_path):
                   "[default: 0.1]", "[default: 0.9]", "[default: pareto]"):
         assert shown in res.stdout, shown
     text = " ".join(res.stdout.split())
-    assert "[default: (the --problem's: scenario1 (paper)" in text and "[default: paper]" in text
+    assert "[default: (the --problem's: scenario1.v1 (paper)" in text and "[default: paper]" in text
     assert "60 × 1000" in text and "bench/bench_tuning.py" in text and "2-core" in text

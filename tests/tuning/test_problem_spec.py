@@ -58,7 +58,8 @@ def test_the_shipped_robust_set_is_drawn_deterministically_per_base_scenario():
     assert a.groups == (0, 0, 0), "scenario2's samples are left out without scenario2"
     assert [d["faults"] for d in a.samples][-1][0]["loss_fraction"] == 0.5
     assert a.samples[0] != a.samples[1], "two different turbulence samples"
-    assert PRESETS["issue13"]["scenarios"] == ("scenario1", "scenario2")
+    assert PRESETS["issue13"]["scenarios"] == ("scenario1.v2", "scenario2.v2")
+    assert PRESETS["paper"]["scenarios"] == ("scenario1.v1",), "what tuned.json was tuned on"
 
 
 def test_the_cli_default_problem_is_the_documented_one():
