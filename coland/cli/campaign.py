@@ -72,6 +72,11 @@ def campaign_group() -> None:
               help="Longitudinal controller (overrides the scenario): fuzzy, pid or "
                    "'package.module:ClassName'. Two campaigns of one scenario and seed with two "
                    "controllers fly the same samples (`coland campaign compare`).")
+@click.option("--params", "params_file", type=click.Path(path_type=Path), default=None,
+              help="Fuzzy parameter file (JSON) or a shipped name (tuned, hand-tuned, ...) to "
+                   "fly instead of the scenario's vector (the fuzzy allocator, its other "
+                   "fields as the scenario says); the samples are the same, so two campaigns "
+                   "with two vectors compare paired.")
 @click.option("--no-figures", is_flag=True,
               help="Do not draw DIR/figures/ (touchdowns.png, ecdf.png, sweep.png: success "
                    "against one swept field, or heat maps of success and p95 touchdown spread "
@@ -81,7 +86,8 @@ def campaign_group() -> None:
 def campaign_run_cmd(scenario: str | None, runs: int | None, seed: int | None,
                      workers: int | None, dask: str | None, out: Path | None,
                      resume_dir: Path | None, telemetry: str, sweep: tuple[str, ...],
-                     controller: str | None, no_figures: bool, progress: bool | None) -> None:
+                     controller: str | None, no_figures: bool, progress: bool | None,
+                     params_file: Path | None = None) -> None:
     """Fly a campaign of SCENARIO (a .toml file or a shipped name): --runs samples of its
     [dispersion] table, in parallel.
 
@@ -95,6 +101,7 @@ def campaign_run_cmd(scenario: str | None, runs: int | None, seed: int | None,
     """
     from coland.campaign import runner
     from coland.campaign.store import CampaignError
+    from coland.records.params import ParamsError
 
     executor = _executor(workers, dask)
     show = sys.stderr.isatty() if progress is None else progress
@@ -104,7 +111,8 @@ def campaign_run_cmd(scenario: str | None, runs: int | None, seed: int | None,
             if resume_dir is not None:
                 given = [f"--{n}" for n in ("runs", "seed", "out", "sweep", "telemetry",
                                              "controller")
-                         if _given(n)] + (["SCENARIO"] if scenario is not None else [])
+                         if _given(n)] + (["--params"] if _given("params_file") else []) \
+                    + (["SCENARIO"] if scenario is not None else [])
                 if given:
                     raise Fail(f"{given[0]}: cannot be given with --resume (the campaign's "
                                f"settings are in {resume_dir}/campaign.json)")
@@ -114,9 +122,9 @@ def campaign_run_cmd(scenario: str | None, runs: int | None, seed: int | None,
                                "flown)")
             else:
                 settings, folder = _plan(scenario, runs, seed, telemetry, sweep, out,
-                                         controller)
+                                         controller, params_file)
                 res = runner.start(settings, folder, executor, show)
-    except (ScenarioError, CampaignError) as exc:
+    except (ScenarioError, CampaignError, ParamsError) as exc:
         raise Fail(str(exc)) from None
     except runner.CampaignInterrupted as exc:
         from coland.cli.tuning import Terminated
@@ -150,8 +158,8 @@ def _figures(folder: Path) -> None:
 
 
 def _plan(scenario: str | None, runs: int | None, seed: int | None, telemetry: str,
-          sweep: tuple[str, ...], out: Path | None, controller: str | None
-          ) -> tuple[Any, Path]:
+          sweep: tuple[str, ...], out: Path | None, controller: str | None,
+          params_file: Path | None = None) -> tuple[Any, Path]:
     from coland.api import apply_overrides, prepare, resolve
     from coland.campaign import runner
     from coland.campaign.store import CampaignError, taken_message
@@ -162,6 +170,11 @@ def _plan(scenario: str | None, runs: int | None, seed: int | None, telemetry: s
     if runs is None:
         raise Fail("--runs: missing (how many samples to fly)")
     sc, source = resolve(scenario)
+    if params_file is not None:
+        from coland.records.params import load_params
+
+        sc = apply_overrides(sc, params=load_params(params_file)[0], controller=controller)
+        source = f"{source}, --params {params_file}"
     if controller is not None:
         sc = apply_overrides(sc, controller=controller)
         source = f"{source}, --controller {controller}"

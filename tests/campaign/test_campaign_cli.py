@@ -85,3 +85,34 @@ def test_controller_option_flies_the_same_samples_with_another_controller(tmp_pa
     code, _, err = cli(["campaign", "--resume", tmp_path / "a", "--controller", "pid"],
                        capsys)
     assert code == 2 and "--controller: cannot be given with --resume" in err
+
+
+def test_params_option_flies_the_same_samples_with_another_vector(tmp_path, capsys):
+    """--params hand-tuned: the scenario's samples flown with that vector (its hash pin
+    dropped, the source names it); the runs differ from the scenario's own vector's; a missing
+    file or --params with --resume is one line, exit 2, nothing written."""
+    import json
+
+    import numpy as np
+
+    from coland.controllers.fuzzy import spec
+
+    path = write_scenario(tmp_path)
+    for d, extra in (("a", []), ("b", ["--params", "hand-tuned"])):
+        code, _, err = cli(["campaign", path, "--runs", 2, "--out", tmp_path / d,
+                            "--no-figures", "--workers", 1, *extra], capsys)
+        assert code == 0, err
+    flown = [json.loads((tmp_path / d / "campaign.json").read_text()) for d in ("a", "b")]
+    fz = flown[1]["scenario"]["controller"]["fuzzy"]
+    assert [fz["params"][n] for n in spec.NAMES] == spec.HAND_TUNED.tolist()
+    assert fz["params_sha256"] == "" and "--params hand-tuned" in flown[1]["source"]
+    rows = [(tmp_path / d / "runs.csv").read_text() for d in ("a", "b")]
+    assert rows[0] != rows[1], "another vector flies other flights"
+    assert not np.array_equal([flown[0]["scenario"]["controller"]["fuzzy"]["params"][n]
+                               for n in spec.NAMES], spec.HAND_TUNED)
+    code, _, err = cli(["campaign", path, "--runs", 2, "--out", tmp_path / "c",
+                        "--params", tmp_path / "none.json"], capsys)
+    assert code == 2 and err.count("\n") == 1 and "none.json" in err
+    assert not (tmp_path / "c").exists() and not (tmp_path / "c.partial").exists()
+    code, _, err = cli(["campaign", "--resume", tmp_path / "a", "--params", "tuned"], capsys)
+    assert code == 2 and "--params: cannot be given with --resume" in err
