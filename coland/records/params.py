@@ -45,7 +45,7 @@ class ParamsError(ValueError):
     """A parameter file or vector that cannot be used; the message names the file and field."""
 
 
-SHIPPED = ("tuned", "hand-tuned")
+SHIPPED = tuple(spec.SHIPPED)
 """Names of the shipped parameter vectors (see the module docstring)."""
 
 
@@ -60,8 +60,8 @@ def shipped_params(name: str) -> tuple[np.ndarray, dict[str, Any]]:
     Raises:
         ParamsError: For a name that is not shipped.
     """
-    if name == "tuned":
-        return load_params(spec.TUNED_FILE)
+    if spec.SHIPPED.get(name) is not None:
+        return load_params(spec.SHIPPED[name])
     if name == "hand-tuned":
         return spec.HAND_TUNED.copy(), {"source": "hand-guided search on scenario1 and "
                                         "scenario2 (controllers/fuzzy/spec.py)"}

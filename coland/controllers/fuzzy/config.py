@@ -46,8 +46,8 @@ def params_from_vector(x: Any) -> Any:
 
 
 def default_params() -> Any:
-    """The default controller's parameters: the shipped ``tuned`` vector."""
-    return params_from_vector(spec.shipped_vector("tuned"))
+    """The default controller's parameters: the shipped vector :data:`spec.DEFAULT_NAME`."""
+    return params_from_vector(spec.shipped_vector(spec.DEFAULT_NAME))
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,8 @@ class FuzzyConfig:
     k_q_s: float = ranged(0.5, 0.0, 100.0, doc="pitch-rate damper under the allocator [s]")
     params: FuzzyParams = documented(  # type: ignore[valid-type]
         default_factory=default_params, doc="the 10 fuzzy-set parameters")
-    params_name: str = documented("tuned", doc="shipped set the parameters come from, or ''")
+    params_name: str = documented(spec.DEFAULT_NAME,
+                                  doc="shipped set the parameters come from, or ''")
     params_sha256: str = documented("", doc="content hash the parameters must have, or ''")
     allocation: str = choice("moment", ALLOCATIONS,
                              doc="angle: the TVC FIS output is a nozzle angle (the paper's); "

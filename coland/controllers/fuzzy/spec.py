@@ -143,6 +143,9 @@ SHIPPED = {"tuned": TUNED_FILE, "hand-tuned": None}
 """The parameter vectors coland ships, by name: ``tuned`` (:data:`TUNED_FILE`, the default
 controller) and ``hand-tuned`` (:data:`HAND_TUNED`, the vector it replaced)."""
 
+DEFAULT_NAME = "tuned"
+"""The shipped vector a scenario flies when it names none (:data:`DEFAULT`)."""
+
 
 def shipped_vector(name: str) -> np.ndarray:
     """The vector of a shipped parameter set (a copy). The package's own file is read here, at
@@ -176,8 +179,10 @@ def vector_sha256(x: np.ndarray) -> str:
 def __getattr__(name: str) -> np.ndarray:
     """``TUNED`` (the NSGA-II vector of :data:`TUNED_FILE`, ``--params tuned``) and ``DEFAULT``
     (the default controller's vector: the tuned one), read on first use (PEP 562)."""
-    if name in ("TUNED", "DEFAULT"):
+    if name == "TUNED":
         return _shipped("tuned").copy()
+    if name == "DEFAULT":
+        return _shipped(DEFAULT_NAME).copy()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -132,12 +132,13 @@ def _named_params(data: dict[str, Any], prefix: str) -> dict[str, Any]:
     elif params is not None and name is None:
         name = ""  # values given: they come from no shipped set unless it is named
     if name is None:
-        name = "tuned"
+        name = spec.DEFAULT_NAME
     if name and name not in spec.SHIPPED:
         raise _BuildError(prefix + ("params" if isinstance(data.get("params"), str)
                                     else "params_name"),
                           f"must be one of {', '.join(spec.SHIPPED)} (got {name!r})")
-    base = dict(zip(spec.NAMES, spec.shipped_vector(name or "tuned").tolist(), strict=True))
+    base = dict(zip(spec.NAMES, spec.shipped_vector(name or spec.DEFAULT_NAME).tolist(),
+                    strict=True))
     unknown = [k for k in (params or {}) if k not in base]
     if unknown:
         raise _BuildError(f"{prefix}params.{unknown[0]}",
