@@ -51,6 +51,10 @@ _DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks t
 @click.option("--tracking/--no-tracking", "tracking", default=None,
               show_default="the --problem's",
               help="Bound the whole-flight ISE of h - h_ref at the hand-tuned vector's level.")
+@click.option("--lag-bound/--no-lag-bound", "lag_bound", default=None,
+              show_default="the --problem's",
+              help="Bound each scenario's whole-flight peak |hdot - hdot_ref| at the hand-tuned "
+                   "vector's (+1 %, the acceptance gate's measure).")
 @click.option("--initial", "initial", multiple=True, type=click.Choice(("tuned", "hand-tuned")),
               show_default="the --problem's: none (paper), tuned and hand-tuned (issue13)",
               help="A shipped vector to put into the first population (repeatable; the rest "
@@ -102,7 +106,8 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                  progress: bool | None, preset: str = _DEFAULT_PRESET,
                  decision: str | None = None, robust: str | None = None,
                  score: str | None = None, tracking: bool | None = None,
-                 initial: tuple[str, ...] = (), random_start: bool = False) -> None:
+                 initial: tuple[str, ...] = (), random_start: bool = False,
+                 lag_bound: bool | None = None) -> None:
     """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
 
     --problem issue13 also bounds whole-flight tracking at the hand-tuned vector's level, flies
@@ -142,7 +147,8 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                 given = [flag.get(name, f"--{name.replace('_', '-')}")
                          for name in ("scenarios", "pop", "seed", "eta_c", "eta_m", "pm", "pc",
                                       "out", "telemetry", "preset", "decision", "robust",
-                                      "score", "tracking", "initial", "random_start")
+                                      "score", "tracking", "lag_bound", "initial",
+                                      "random_start")
                          if _given(name)]
                 if given:
                     raise Fail(f"{given[0]}: cannot be given with --resume (the run's settings "
@@ -154,7 +160,8 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                 settings = Settings(pop_size=pop, n_gen=gens, eta_c=eta_c, eta_m=eta_m,
                                     prob_mutation_var=pm, prob_crossover=pc, seed=seed)
                 _check_settings(settings)
-                scs, problem = _problem(scenarios, preset, decision, robust, score, tracking)
+                scs, problem = _problem(scenarios, preset, decision, robust, score, tracking,
+                                        lag_bound)
                 start = _start(preset, initial, random_start, pop)
                 folder = out if out is not None else default_run_dir(Path("runs"), "optimize")
                 res = optimize(scs, settings, folder, workers=workers, dask=dask,
@@ -177,14 +184,16 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
 
 
 def _problem(scenarios: tuple[str, ...], preset: str, decision: str | None,
-             robust: str | None, score: str | None, tracking: bool | None) -> tuple[Any, Any]:
+             robust: str | None, score: str | None, tracking: bool | None,
+             lag_bound: bool | None = None) -> tuple[Any, Any]:
     """The scenarios and the problem spec of the options (tuning.problem_spec.make_spec)."""
     from coland.harness.scenario import load_scenario
     from coland.tuning.problem_spec import PRESETS, ProblemError, make_spec
 
     p = PRESETS[preset]
     scs = [load_scenario(s) for s in (scenarios or p["scenarios"])]
-    opts = {"decision": decision, "robust": robust, "score": score, "tracking": tracking}
+    opts = {"decision": decision, "robust": robust, "score": score, "tracking": tracking,
+            "lag_bound": lag_bound}
     kw = {k: (p[k] if v is None else v) for k, v in opts.items()}
     try:
         return scs, make_spec(scs, **kw)

@@ -62,7 +62,8 @@ def history_columns(problem: ProblemSpec = PAPER) -> tuple[str, ...]:
     if problem.is_paper:
         return HISTORY_COLUMNS
     g = (*G_COLUMNS, *(f"G_{n}" for n in problem.extra_constraints))
-    raw = (*RAW_COLUMNS, "raw_ise_h", "raw_landed")
+    raw = (*RAW_COLUMNS, "raw_ise_h", "raw_landed",
+           *(("raw_hdot_lag",) if problem.lag_bound else ()))
     return ("generation", "eval", *(f"x_{n}" for n in problem.names), *F_COLUMNS, *g, *raw,
             "feasible", "reason", HV_COLUMN, "wall_s")
 

@@ -101,7 +101,9 @@ class LandingProblem(Problem):
 
 def raw_names(problem: ProblemSpec = PAPER) -> tuple[str, ...]:
     """The raw values an evaluation of ``problem`` reports (Table 2's, then the spec's)."""
-    return cons.NAMES if problem.is_paper else (*cons.NAMES, "ise_h", "landed")
+    if problem.is_paper:
+        return cons.NAMES
+    return (*cons.NAMES, "ise_h", "landed", *(("hdot_lag",) if problem.lag_bound else ()))
 
 
 def _padded_g(e: Evaluation, n_g: int) -> np.ndarray:

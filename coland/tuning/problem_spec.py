@@ -19,6 +19,16 @@ Choices (and why):
   set and its ISE, times :attr:`ProblemSpec.tracking_slack` (1.0: no worse), is the bound; it is
   recorded in ``problem.reference`` so a resume uses the same number (no re-flight). Its G column
   is ``G_tracking = ISE / bound − 1``.
+* **The peak ḣ lag is bounded too** (``lag_bound``, G column ``G_lag``): the acceptance gate
+  (:mod:`.gate`) requires each nominal scenario's whole-flight max |ḣ − ḣ_ref| to be no worse
+  than the hand-tuned vector's (× :data:`LAG_SLACK`, the gate's 1 %), and a search bounded by
+  the ISE alone does not look there. Measured on a 51 × 32 run of the issue-13 problem with
+  ``--robust none`` and the ISE bound only: its cheapest points reach 0.832 / 0.839 of the
+  hand-tuned vector's J1 + J2 on scenario1.v2 / scenario2.v2, but all of the 200-odd front
+  points cheaper than the hand-tuned vector fail the gate (peak ḣ lag 0.54–0.70 m/s against
+  0.526 on scenario 1); the first to pass, in cost order, is at 0.97. The shipped ``tuned``
+  vector itself lags 0.542 m/s there. ``raw_hdot_lag`` is the worst nominal scenario's ratio
+  to the hand-tuned value; ``G_lag = raw_hdot_lag / LAG_SLACK − 1``.
 * **Robust evaluation**: every nominal scenario forms a *group* with its robust samples (the
   shipped set :data:`ROBUST_SETS` ``"issue13"``: samples 0 and 1 of scenario1-turbulence and of
   scenario2-turbulence, campaign seed = the file's seed, drawn exactly as ``coland campaign``
@@ -116,9 +126,9 @@ ROBUST_SETS: dict[str, tuple[tuple[str, str, Any], ...]] = {
 
 PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"scenarios": ("scenario1.v1",), "decision": "paper", "robust": "none",
-              "score": "mean", "tracking": False, "initial": ()},
+              "score": "mean", "tracking": False, "lag_bound": False, "initial": ()},
     "issue13": {"scenarios": ("scenario1.v2", "scenario2.v2"), "decision": "extended",
-                "robust": "issue13", "score": "mean", "tracking": True,
+                "robust": "issue13", "score": "mean", "tracking": True, "lag_bound": True,
                 "initial": ("tuned", "hand-tuned")},
 }
 """Named problems of ``coland optimize --problem``: ``paper`` is what the shipped tuned vector
@@ -139,6 +149,9 @@ DEFAULT_PRESET = "paper"
 """``coland optimize``'s default problem: the one the shipped default vector was tuned on
 (flip to ``"issue13"`` in the commit that ships a vector tuned on it)."""
 
+LAG_SLACK = 1.01
+"""Slack of the peak-ḣ-lag bound: the gate's (``gate.SLACK``; a test checks they agree)."""
+
 HV_REF_POINT = (1.2, 1.2)
 """Hypervolume reference point in F / F_hand-tuned (module doc)."""
 
@@ -153,6 +166,7 @@ class ProblemSpec:
     score: str = "mean"
     tracking: bool = False
     tracking_slack: float = 1.0
+    lag_bound: bool = False
     samples: tuple[dict[str, Any], ...] = ()
     groups: tuple[int, ...] = ()
     reference: dict[str, Any] | None = field(default=None)
@@ -167,8 +181,10 @@ class ProblemSpec:
                                f"{self.robust!r}")
         if self.score not in SCORES:
             raise ProblemError(f"score: expected one of {', '.join(SCORES)}, got {self.score!r}")
-        if not isinstance(self.tracking, bool):
-            raise ProblemError(f"tracking: expected true or false, got {self.tracking!r}")
+        for name in ("tracking", "lag_bound"):
+            if not isinstance(getattr(self, name), bool):
+                raise ProblemError(f"{name}: expected true or false, got "
+                                   f"{getattr(self, name)!r}")
         s = self.tracking_slack
         if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) \
                 or s < 1.0:
@@ -200,7 +216,8 @@ class ProblemSpec:
     @property
     def extra_constraints(self) -> tuple[str, ...]:
         """G columns beyond Table 2's."""
-        return (("tracking",) if self.tracking else ()) + (("robust",) if self.samples else ())
+        return (("tracking",) if self.tracking else ()) + (("lag",) if self.lag_bound else ()) \
+            + (("robust",) if self.samples else ())
 
     @property
     def is_paper(self) -> bool:
@@ -238,14 +255,14 @@ def from_json(doc: Any, where: str) -> ProblemSpec:
 
 def make_spec(scenarios: Sequence[Scenario], *, decision: str = "paper", robust: str = "none",
               score: str = "mean", tracking: bool = False,
-              tracking_slack: float = 1.0) -> ProblemSpec:
+              tracking_slack: float = 1.0, lag_bound: bool = False) -> ProblemSpec:
     """A spec for ``scenarios`` with the robust set's samples drawn (resolved dicts).
 
     Raises:
         ProblemError: an unknown option value, or a sample the scenario schema refuses.
     """
     ProblemSpec(decision=decision, robust=robust, score=score, tracking=tracking,
-                tracking_slack=tracking_slack).check()
+                tracking_slack=tracking_slack, lag_bound=lag_bound).check()
     from coland.harness.scenario.dispersion import sample_scenario
 
     if any(v.name == "tvc_ref_thrust_n" for v in DECISION_SETS[decision]):
@@ -278,8 +295,8 @@ def make_spec(scenarios: Sequence[Scenario], *, decision: str = "paper", robust:
         samples.append(sc.to_dict())
         groups.append(names.index(base))
     return ProblemSpec(decision=decision, robust=robust, score=score, tracking=tracking,
-                       tracking_slack=tracking_slack, samples=tuple(samples),
-                       groups=tuple(groups)).check()
+                       tracking_slack=tracking_slack, lag_bound=lag_bound,
+                       samples=tuple(samples), groups=tuple(groups)).check()
 
 
 def sample_scenarios(sp: ProblemSpec) -> list[Scenario]:
@@ -348,7 +365,8 @@ def with_extras(sc: Scenario, sp: ProblemSpec, x: np.ndarray) -> Scenario:
     return scenario_from_dict(d, source=f"{sc.name} with decision overrides", resolved=True)
 
 
-__all__ = ["DECISION_SETS", "DEFAULT_PRESET", "EXTRA_VARIABLES", "HV_REF_POINT", "PAPER",
+__all__ = ["DECISION_SETS", "DEFAULT_PRESET", "EXTRA_VARIABLES", "HV_REF_POINT", "LAG_SLACK",
+           "PAPER",
            "PRESETS", "ROBUST_SETS", "SCORES", "ExtraVariable", "ProblemError", "ProblemSpec",
            "decision_of", "from_json", "hand_tuned_x", "initial_x", "make_spec", "sample_scenarios",
            "with_extras"]

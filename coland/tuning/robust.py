@@ -6,8 +6,10 @@ allocator on ``x[:10]`` and the extra decision variables written into every scen
 * F[k] = Σ over groups (one per nominal scenario) of the group's score (mean or p95) of the
   flights' J_k; a group is its nominal flight and its samples;
 * G = Table 2 on the nominal flights (:func:`coland.analysis.requirements.assess`), then
-  ``G_tracking = ISE_h / bound − 1`` (tracking on) and ``G_robust = landed_ref − landed``
-  (samples present), in :attr:`ProblemSpec.extra_constraints` order;
+  ``G_tracking = ISE_h / bound − 1`` (tracking on), ``G_lag = raw_hdot_lag / LAG_SLACK − 1``
+  (lag_bound on: the worst nominal scenario's peak |ḣ − ḣ_ref| over the hand-tuned vector's)
+  and ``G_robust = landed_ref − landed`` (samples present), in
+  :attr:`ProblemSpec.extra_constraints` order;
 * raw: Table 2's raw values and ``ise_h`` [m²·s] (group-scored like F), ``landed`` (samples).
 
 With the paper's spec it is :func:`.evaluation.evaluate_one` (the caller dispatches there), so
@@ -36,7 +38,7 @@ from coland.tuning.evaluation import (
     FleetCache,
     _fleet_for,
 )
-from coland.tuning.problem_spec import ProblemSpec, sample_scenarios, with_extras
+from coland.tuning.problem_spec import LAG_SLACK, ProblemSpec, sample_scenarios, with_extras
 
 N_FUZZY = 10
 
@@ -54,6 +56,12 @@ def ise_h(telemetry: pd.DataFrame) -> float:
         air = (df["status"].to_numpy()[:-1] == "flying")
         total += float(np.sum(np.where(air, e * e * dt, 0.0)))
     return total
+
+
+def hdot_lag(telemetry: pd.DataFrame) -> float:
+    """Whole-flight peak |ḣ − ḣ_ref| over airborne rows [m/s] (the gate's tracking measure)."""
+    air = telemetry[telemetry["status"] == "flying"]
+    return float((air["hdot_mps"] - air["hdot_ref_mps"]).abs().max())
 
 
 def score(values: Sequence[float], how: str) -> float:
@@ -75,9 +83,10 @@ def evaluate_spec(x: np.ndarray, scenarios: Sequence[Scenario], sp: ProblemSpec,
     cache = _FLEETS if fleet_cache is None else fleet_cache
     x = np.asarray(x, dtype=float).copy()
     landed = 0
-    raw_extra = {"ise_h": math.nan, "landed": math.nan}
+    raw_extra = {"ise_h": math.nan, "landed": math.nan, "hdot_lag": math.nan}
     try:
         flights = []
+        lags: list[float] = []
         values: list[tuple[float, ...]] = []
         jobs = [(g, sc, True) for g, sc in enumerate(scenarios)]
         jobs += [(g, sc, False) for g, sc in zip(sp.groups, sample_scenarios(sp), strict=True)]
@@ -94,6 +103,7 @@ def evaluate_spec(x: np.ndarray, scenarios: Sequence[Scenario], sp: ProblemSpec,
             values.append((*js, ise_h(res.telemetry)))
             if nominal:
                 flights.append((sc.name, res.telemetry, res.metrics))
+                lags.append(hdot_lag(res.telemetry))
             else:
                 landed += _landed(res.metrics)
         assessment = cons.assess(flights)
@@ -101,7 +111,8 @@ def evaluate_spec(x: np.ndarray, scenarios: Sequence[Scenario], sp: ProblemSpec,
         groups = [g for g, _, _ in jobs]
         F, ise = combine(per_flight, groups, sp)
         raw_extra = {"ise_h": ise, "landed": float(landed) if sp.samples else math.nan,
-                     "flights": per_flight}
+                     "flights": per_flight, "hdot_lags": lags,
+                     "hdot_lag": _lag_ratio(lags, sp)}
     except Exception as exc:  # noqa: BLE001 - any failure is an infeasible evaluation
         msg = " ".join(str(exc).split())
         assessment = cons.failed_assessment(f"error: {type(exc).__name__}: {msg}")
@@ -148,6 +159,15 @@ def combine(per_flight: np.ndarray, groups: Sequence[int], sp: ProblemSpec
     return out[:len(OBJECTIVES)], float(out[len(OBJECTIVES)])
 
 
+def _lag_ratio(lags: Sequence[float], sp: ProblemSpec) -> float:
+    """The worst nominal scenario's peak ḣ lag over the hand-tuned vector's (NaN without a
+    reference: the reference's own flight)."""
+    ref = (sp.reference or {}).get("hdot_lags")
+    if not sp.lag_bound or ref is None:
+        return math.nan
+    return float(max(a / b for a, b in zip(lags, ref, strict=True)))
+
+
 def _extra_g(sp: ProblemSpec, raw: dict[str, float], failed: bool) -> tuple[np.ndarray, str]:
     """The extra G columns and the reason they give ("" when they hold)."""
     ref = sp.reference or {}
@@ -159,6 +179,11 @@ def _extra_g(sp: ProblemSpec, raw: dict[str, float], failed: bool) -> tuple[np.n
         g.append(cons.G_FAIL if failed or not math.isfinite(v) else v)
         if not g[-1] <= 0.0:
             bad.append("tracking")
+    if sp.lag_bound:
+        v = raw["hdot_lag"] / LAG_SLACK - 1.0
+        g.append(cons.G_FAIL if failed or not math.isfinite(v) else v)
+        if not g[-1] <= 0.0:
+            bad.append("lag")
     if sp.samples:
         v = float(ref.get("landed", 0.0)) - raw["landed"]
         g.append(cons.G_FAIL if failed or not math.isfinite(v) else v)
@@ -184,7 +209,8 @@ def measure_reference(scenarios: Sequence[Scenario], sp: ProblemSpec, x_ref: np.
     return {"x": [float(v) for v in x_ref], "F": [float(v) for v in flights[:n, :2].sum(0)],
             "ise_h": float(flights[:n, 2].sum()),
             "landed": float(e.raw["landed"]) if sp.samples else 0.0,
-            "flights": flights.tolist(), "reason": e.reason}
+            "flights": flights.tolist(), "reason": e.reason,
+            **({"hdot_lags": [float(v) for v in e.raw["hdot_lags"]]} if sp.lag_bound else {})}
 
 
 @dataclass(frozen=True)
@@ -199,4 +225,4 @@ class FlySpec:
         return evaluate_spec(x, self.scenarios, self.spec)
 
 
-__all__ = ["FlySpec", "evaluate_spec", "ise_h", "measure_reference", "score"]
+__all__ = ["FlySpec", "evaluate_spec", "hdot_lag", "ise_h", "measure_reference", "score"]

@@ -300,7 +300,7 @@ def test_help_shows_every_default_and_the_cost_of_a_paper_scale_run(tmp_path):
         elif blocks:
             blocks[-1] += " " + ln.strip()
     options = [b for b in blocks if "--help" not in b]
-    assert len(options) == 21, blocks
+    assert len(options) == 22, blocks
     for b in options:
         assert "[default: " in b, b
     for shown in ("--pop INTEGER", "[default: 60]", "[default: 1000]", "[default: 15.0]",

@@ -146,3 +146,46 @@ def test_dask_local_history_of_an_issue13_problem_equals_one_process(straight, l
     cols = [c for c in hist.history_columns(_spec_cols()) if c != "wall_s"]
     pd.testing.assert_frame_equal(hist.read_history(a.history)[cols],
                                   hist.read_history(b.history)[cols], check_exact=True)
+
+
+def test_the_lag_bound_measures_the_gates_peak_hdot_lag_against_the_hand_tuned(low, tmp_path):
+    """lag_bound: the reference records the hand-tuned vector's peak |ḣ − ḣ_ref| per nominal
+    scenario; an evaluation's raw_hdot_lag is its own over that (exactly 1 for the hand-tuned
+    vector itself), G_lag = raw / 1.01 − 1 (the gate's slack), and a feasible row holds it."""
+    from coland.api import simulate
+    from coland.controllers.fuzzy import spec
+    from coland.tuning import gate
+    from coland.tuning.problem_spec import LAG_SLACK, hand_tuned_x, with_extras
+    from coland.tuning.robust import evaluate_spec, hdot_lag
+
+    assert LAG_SLACK == gate.SLACK
+    sp = ProblemSpec(decision="extended", tracking=True, lag_bound=True)
+    res = optimize([low], Settings(pop_size=4, n_gen=2, seed=5), tmp_path / "lag", workers=1,
+                   progress=False, telemetry="none", problem=sp, initial=("hand-tuned",))
+    state = json.loads((res.out / hist.STATE).read_text())
+    ref = state["problem"]["reference"]
+    x_hand = hand_tuned_x(sp, low)
+    flown = simulate(with_extras(low, sp, x_hand), params=spec.HAND_TUNED)
+    assert ref["hdot_lags"] == [hdot_lag(flown.telemetry)] and ref["hdot_lags"][0] > 0
+    h = hist.read_history(res.history)
+    assert {"G_lag", "raw_hdot_lag"} <= set(h.columns)
+    assert h["raw_hdot_lag"].iloc[0] == 1.0, "row 0 is the hand-tuned vector (--initial)"
+    from coland.analysis.requirements import G_FAIL
+
+    finite = h[np.isfinite(h["raw_hdot_lag"]) & (h["G_lag"] < G_FAIL)]  # a failed flight: G_FAIL
+    assert len(finite) >= 4
+    assert np.allclose(finite["G_lag"], finite["raw_hdot_lag"] / LAG_SLACK - 1.0, rtol=0,
+                       atol=1e-12)
+    assert (h.loc[h["feasible"], "G_lag"] <= 0).all()
+    sp_rec = from_json_problem(state)
+    lazy = x_hand.copy()
+    lazy[11] = 0.1  # k_h 0.1 deg/m: a third of the guidance gain, a lazier altitude loop
+    ev = evaluate_spec(lazy, [low], sp_rec)
+    assert ev.raw["hdot_lag"] != 1.0 and ev.G[-1] == pytest.approx(
+        ev.raw["hdot_lag"] / LAG_SLACK - 1.0)
+
+
+def from_json_problem(state):
+    from coland.tuning.problem_spec import from_json
+
+    return from_json(state["problem"], "optimize.json: problem")

@@ -32,6 +32,13 @@ def test_a_record_without_problem_is_the_paper_and_a_spec_round_trips():
     back = from_json(sp.to_json(), "p")
     assert back == sp and not back.is_paper
     assert back.extra_constraints == ("tracking", "robust")
+    lag = ProblemSpec(decision="extended", tracking=True, lag_bound=True,
+                      samples=({"name": "x"},), groups=(0,))
+    assert from_json(lag.to_json(), "p") == lag
+    assert lag.extra_constraints == ("tracking", "lag", "robust")
+    cols = hist.history_columns(lag)
+    assert "G_lag" in cols and "raw_hdot_lag" in cols and "raw_hdot_lag" not in \
+        hist.history_columns(back)
     assert back.names[-4:] == ("k_q_s", "k_h_degpm", "gamma_lead_s", "tvc_ref_thrust_n")
     assert back.lower.shape == back.upper.shape == (14,) and np.all(back.lower < back.upper)
 
