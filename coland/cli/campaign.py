@@ -170,14 +170,13 @@ def _plan(scenario: str | None, runs: int | None, seed: int | None, telemetry: s
     if runs is None:
         raise Fail("--runs: missing (how many samples to fly)")
     sc, source = resolve(scenario)
-    if params_file is not None:
+    if params_file is not None or controller is not None:
         from coland.records.params import load_params
 
-        sc = apply_overrides(sc, params=load_params(params_file)[0], controller=controller)
-        source = f"{source}, --params {params_file}"
-    if controller is not None:
-        sc = apply_overrides(sc, controller=controller)
-        source = f"{source}, --controller {controller}"
+        params = load_params(params_file)[0] if params_file is not None else None
+        sc = apply_overrides(sc, params=params, controller=controller)
+        source += (f", --params {params_file}" if params_file is not None else "") \
+            + (f", --controller {controller}" if controller is not None else "")
     prepare(scenario, sc)  # the aircraft and a user's controller, before any folder exists
     settings = runner.plan(sc, source, runs=runs, seed=seed, telemetry=telemetry,
                            sweep=list(sweep))

@@ -38,6 +38,7 @@ from coland.tuning.oscillation import (
     oscillating,
 )
 from coland.tuning.problem_spec import decision_of, with_extras
+from coland.tuning.robust import hdot_lag
 
 SLACK = 1.01
 GATE_SCENARIOS = ("scenario1.v2", "scenario2.v2")
@@ -67,8 +68,7 @@ def gates(x: np.ndarray, scenarios: Sequence[Scenario], ref: dict | None = None,
         name = sc.name
         r = _fly(sc, x)
         agents += assess_flight(r.telemetry, name, criteria)
-        air = r.telemetry[r.telemetry["status"] == "flying"]
-        out[f"{name}_hdot_lag"] = float((air["hdot_mps"] - air["hdot_ref_mps"]).abs().max())
+        out[f"{name}_hdot_lag"] = hdot_lag(r.telemetry)
         a = assess([(name, r.telemetry, r.metrics)])
         out[f"{name}_viol"] = float(np.maximum(a.G, 0.0).sum())
         f = r.metrics["fleet"]

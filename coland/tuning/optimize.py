@@ -168,12 +168,12 @@ def optimize(scenarios: Sequence[Scenario], settings: Settings, out: str | Path,
     try:
         nominal = _scenarios(records, "scenarios")
         sp = sp.check()
+        x0 = initial_x(sp, nominal[0], list(initial)) if initial else None
+        algorithm = make_algorithm(settings, x0)  # both checked before any flight
         if not sp.is_paper and sp.reference is None:
             ref = measure_reference(nominal, sp, hand_tuned_x(sp, nominal[0]))
             sp = dataclasses.replace(sp, reference=ref)
         lp = LandingProblem(nominal, problem=sp)
-        x0 = initial_x(sp, nominal[0], list(initial)) if initial else None
-        algorithm = make_algorithm(settings, x0)
     except ValueError as exc:
         raise OptimizeError(str(exc)) from None
     ex, owned = _executor(workers, dask, executor)
