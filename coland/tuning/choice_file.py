@@ -43,7 +43,10 @@ def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[s
     p = run.state.get("problem") if isinstance(run.state.get("problem"), dict) else None
     flags = [] if p is None else [
         f"--decision {p.get('decision')}", f"--robust {p.get('robust')}",
-        f"--score {p.get('score')}", "--tracking" if p.get("tracking") else "--no-tracking"]
+        f"--score {p.get('score')}", "--tracking" if p.get("tracking") else "--no-tracking",
+        "--lag-bound" if p.get("lag_bound") else "--no-lag-bound"]
+    start = run.state.get("initial") if isinstance(run.state.get("initial"), dict) else {}
+    flags += [f"--initial {n}" for n in start.get("names", [])]
     return {
         "command": command,
         "optimize_command": " ".join(
@@ -90,7 +93,7 @@ def _problem_provenance(run: OptimisationRun, decision: Decision) -> dict[str, A
     if isinstance(p, dict):
         ref = p.get("reference") or {}
         out["problem"] = {k: p.get(k) for k in ("decision", "robust", "score", "tracking",
-                                                "tracking_slack")}
+                                                "tracking_slack", "lag_bound")}
         out["problem"]["n_samples"] = len(p.get("samples") or [])
         out["problem"]["hand_tuned_reference"] = {k: ref.get(k) for k in ("F", "ise_h",
                                                                           "landed")}

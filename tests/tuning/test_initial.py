@@ -83,6 +83,17 @@ def test_the_first_generation_flies_the_given_vectors_and_the_record_keeps_them(
     assert done == 1 and np.array_equal(algo.initialization.sampling.initial, x[:2])
 
 
+def test_the_chosen_files_optimize_command_names_the_initial_vectors(seeded, capsys):
+    from tuning_support import cli_entry as entry
+
+    from coland.records.params import load_params
+
+    code, _, err = entry(["pareto", str(seeded), "--choose", "--no-runs"], capsys)
+    assert code == 0, err
+    _, prov = load_params(seeded / "chosen_params.json")
+    assert "--initial hand-tuned --initial tuned" in prov["optimize_command"]
+
+
 def test_a_damaged_initial_record_refuses_the_resume_in_one_line(seeded, tmp_path):
     import shutil
 

@@ -101,7 +101,7 @@ def test_pareto_choose_without_gate_writes_the_ten_and_the_scenario_fields(strai
                                             "controller.fuzzy.tvc_ref_thrust_n"}
     assert prov["problem"]["decision"] == "extended" and prov["problem"]["n_samples"] == 1
     assert "--no-gate" in prov["command"] and (out / "pareto.png").is_file()
-    assert "--decision extended --robust none --score mean --tracking" in \
+    assert "--decision extended --robust none --score mean --tracking --no-lag-bound" in \
         prov["optimize_command"]
 
 
