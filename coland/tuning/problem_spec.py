@@ -27,8 +27,8 @@ Choices (and why):
   hand-tuned vector's J1 + J2 on scenario1.v2 / scenario2.v2, but all of the 200-odd front
   points cheaper than the hand-tuned vector fail the gate (peak ḣ lag 0.54–0.70 m/s against
   0.526 on scenario 1); the first to pass, in cost order, is at 0.97. The shipped ``tuned``
-  vector itself lags 0.542 m/s there. With the bound on (the same run otherwise), 48
-  generations reached 0.864 / 0.861 with the gate passing and a peak lag of 0.92 of the
+  vector itself lags 0.542 m/s there. With the bound on (the same run otherwise), 75
+  generations reached 0.863 / 0.860 with the gate passing and a peak lag of 0.85 / 0.93 of the
   hand-tuned vector's (README, Tuning). ``raw_hdot_lag`` is the worst nominal scenario's ratio
   to the hand-tuned value; ``G_lag = raw_hdot_lag / LAG_SLACK − 1``.
 * **Robust evaluation**: every nominal scenario forms a *group* with its robust samples (the
