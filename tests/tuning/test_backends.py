@@ -74,7 +74,12 @@ def test_a_dead_worker_is_retried_once_then_infeasible(kind, low, dying_executor
     # evaluation 1 dies once (retried: same result); evaluation 2 dies twice (infeasible)
     ex = dying_executor(kind, {1: 1, 2: 2})
     got = _evaluate(LandingProblem([low], executor=ex), X)
-    assert ex.attempts == 4, "1: died, flown on its retry; 2: died, died on its retry"
+    # 1 dies on its first attempt and is flown on its retry. 2 dies on its retry, alone: its
+    # first attempt either started and died, or it was lost unstarted with 1's dying worker
+    # (1 died as 0 finished and 2 was queued: seen in CI), which counts as its first death
+    # too, since a broken pool does not tell whose task killed it.
+    assert ex.attempts_at(1) == 2, "1: died, flown on its retry"
+    assert ex.attempts_at(2) in (1, 2), "2: died (or lost with 1), died on its retry"
     for i in (0, 1, 3):
         np.testing.assert_array_equal(got[i].F, ref[i].F, f"row {i}: F")
         np.testing.assert_array_equal(got[i].G, ref[i].G, f"row {i}: G")

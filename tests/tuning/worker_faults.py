@@ -24,6 +24,10 @@ import numpy as np
 from coland.tuning.executors import DaskExecutor, PoolExecutor
 
 
+def _tag(key: bytes) -> str:
+    return hashlib.sha1(key).hexdigest()
+
+
 class DieOnFirstAttempts:
     """The task ``fn``, except that row ``x`` exits its worker on its first ``plan[x]``
     attempts (``plan`` keyed by ``x.tobytes()``)."""
@@ -38,7 +42,7 @@ class DieOnFirstAttempts:
         key = np.asarray(x, dtype=float).tobytes()
         times = self.plan.get(key, 0)
         if times:
-            tag = hashlib.sha1(key).hexdigest()
+            tag = _tag(key)
             attempt = sum(1 for _ in self.folder.glob(f"{tag}-*"))
             (self.folder / f"{tag}-{attempt}").touch(exist_ok=False)
             if attempt < times:
@@ -58,17 +62,25 @@ class _Dying:
         self._folder = Path(folder)
         self._folder.mkdir(parents=True, exist_ok=True)
         self._seen = 0
+        self._tags: dict[int, str] = {}
 
     @property
     def attempts(self) -> int:
         """Attempts made at the planned rows so far (the files counted)."""
         return sum(1 for _ in self._folder.iterdir())
 
+    def attempts_at(self, i: int) -> int:
+        """Attempts that started at planned row ``i``. A row lost with a neighbour's dying
+        worker before a worker took it up made none."""
+        return sum(1 for _ in self._folder.glob(f"{self._tags[i]}-*"))
+
     def map(self, fn, rows: Sequence[np.ndarray]):
         rows = [np.asarray(r, dtype=float) for r in rows]
         first, self._seen = self._seen, self._seen + len(rows)
         plan = {rows[i - first].tobytes(): n for i, n in self._plan.items()
                 if 0 <= i - first < len(rows)}
+        self._tags.update({i: _tag(rows[i - first].tobytes()) for i in self._plan
+                           if 0 <= i - first < len(rows)})
         return super().map(DieOnFirstAttempts(fn, plan, self._folder, os.getpid()), rows)
 
 
