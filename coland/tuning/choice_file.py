@@ -18,6 +18,7 @@ from typing import Any
 import pandas as pd
 
 from coland import __version__
+from coland.harness.scenario import shipped_version
 from coland.records.params import save_params
 from coland.tuning.decision import Decision, OptimisationRun
 from coland.tuning.history import X_COLUMNS
@@ -31,7 +32,10 @@ def provenance(run: OptimisationRun, decision: Decision, command: str) -> dict[s
         else {}
     if run.state.get("seed") is not None:
         settings.setdefault("seed", run.state["seed"])
-    names = [s.get("name") for s in run.state.get("scenarios", []) if isinstance(s, dict)]
+    # a shipped scenario by its version, which keeps the command's meaning when a newer
+    # version ships (the bare name means the latest); any other by its name field
+    names = [shipped_version(s) or s.get("name") for s in run.state.get("scenarios", [])
+             if isinstance(s, dict)]
     wall = pd.to_numeric(run.history.get("wall_s"), errors="coerce") \
         if "wall_s" in run.history else pd.Series(dtype=float)
     # the straight run that makes this history: --gens is the generations done (a resumed run

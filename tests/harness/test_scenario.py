@@ -11,8 +11,10 @@ from coland.harness.scenario import (
     Scenario,
     ScenarioError,
     load_scenario,
+    resolve_shipped,
     scenario_from_dict,
     shipped_names,
+    shipped_version,
 )
 
 TABLE4_ALTITUDES_M = {"A1": 560.0, "A2": 460.0, "A3": 510.0}
@@ -271,3 +273,15 @@ def test_aero_scale_and_dispersion_round_trip_and_name_their_fields_in_code():
         sc.replace(dispersion={"agents.x_m": Distribution("normal", sigma=-1.0)})
     with pytest.raises(ScenarioError, match=r"expected Distribution, got dict"):
         sc.replace(dispersion={"agents.x_m": {"dist": "normal", "sigma": 1.0}})
+
+
+def test_a_resolved_record_names_the_shipped_version_it_came_from():
+    # run records (optimize.json) keep resolved scenarios; the chosen file's optimize_command
+    # names them by version, so that a newer version cannot change what it rebuilds
+    for name in ("scenario1.v1", "scenario1.v2", "scenario2.v2", "scenario3"):
+        record = load_scenario(name).to_dict()
+        assert shipped_version(record) == resolve_shipped(name)
+    changed = load_scenario("scenario1.v2").to_dict()
+    changed["seed"] = 1
+    assert shipped_version(changed) is None, "a user's variant is no shipped version"
+    assert shipped_version({"name": "not-shipped"}) is None

@@ -8,6 +8,7 @@ from coland.harness.scenario.load import (
     scenario_from_dict,
     shipped_names,
     shipped_scenarios,
+    shipped_version,
 )
 from coland.harness.scenario.schema import (
     AgentIC,
@@ -20,4 +21,4 @@ from coland.harness.scenario.schema import (
 
 __all__ = ["AgentIC", "ControllerConfig", "Limits", "Obstacle", "Scenario", "ScenarioError",
            "load_scenario", "read_source", "resolve_shipped", "scenario_from_dict",
-           "shipped_names", "shipped_scenarios"]
+           "shipped_names", "shipped_scenarios", "shipped_version"]

@@ -219,6 +219,17 @@ def resolve_shipped(name: str) -> str | None:
     return f"{name}.v{shipped[name][-1]}" if name in shipped else None
 
 
+def shipped_version(record: dict[str, Any]) -> str | None:
+    """The shipped version (``scenario1.v2``) whose resolved scenario is ``record`` (a
+    ``Scenario.to_dict()``, as run records keep it), or None when no shipped version resolves
+    to it (a user's file, or a record of an older schema)."""
+    name = record.get("name")
+    for v in reversed(shipped_scenarios().get(name, []) if isinstance(name, str) else []):
+        if load_scenario(f"{name}.v{v}").to_dict() == record:
+            return f"{name}.v{v}"
+    return None
+
+
 def shipped_names() -> list[str]:
     """Every name a shipped scenario answers to: each name and each of its versions."""
     return [n for name, versions in shipped_scenarios().items()
