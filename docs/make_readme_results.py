@@ -2,14 +2,16 @@
 
     python docs/make_readme_results.py [--runs runs/readme] [--optimization DIR]
 
-Flies scenario1 and scenario2 (their latest versions: the issue-13 approach configuration) with
-the default controller (the fuzzy allocator on the shipped NSGA-II vector), with the hand-tuned
-vector and with the PID baseline, and the paper's configuration (scenario1.v1, scenario2.v1)
-with the default vector; flies scenario3 (an elevator jammed at trim) and its hard-over variant;
-copies the default runs' figures to docs/figures/, and prints the Markdown tables the README
-shows (per-agent metrics of each scenario, and `coland compare` of the runs). With
-``--optimization DIR`` (the folder of the `coland optimize` run that produced
-the tuned vector) it also copies that run's Pareto-front figure (`coland pareto DIR` draws it).
+Flies scenario1 and scenario2 at their latest versions (v3: the approach configuration of
+issue 13 with the re-tuned default vector ``tuned2``) with the default controller and with
+the PID baseline; the v2 files (the same configuration with the schema's earlier gains) with
+their own vector (``tuned``) and with the hand-tuned vector — the reference of issue 13's goal
+—; the paper's configuration (scenario1.v1, scenario2.v1) with its vector; scenario3 (an
+elevator jammed at trim) and its hard-over variant. It copies the default runs' figures to
+docs/figures/ and prints the Markdown tables the README shows (per-agent metrics of each
+scenario, and `coland compare` of the runs). With ``--optimization DIR`` (the folder of the
+`coland optimize` run that produced the default vector) it also copies that run's
+Pareto-front figure (`coland pareto DIR` draws it).
 """
 
 from __future__ import annotations
@@ -54,9 +56,15 @@ def agent_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
-CONTROLLERS = (("tuned", "fuzzy", None), ("hand-tuned", "fuzzy", spec.HAND_TUNED),
-               ("pid", "pid", None))
-"""(run-folder suffix, longitudinal controller, fuzzy parameter vector or the default)."""
+CONTROLLERS = {"default": ("fuzzy", None), "hand-tuned": ("fuzzy", spec.HAND_TUNED),
+               "pid": ("pid", None)}
+"""Run-folder suffix → (longitudinal controller, fuzzy parameter vector or the scenario's)."""
+
+RUNS = (("scenario1", ("default", "pid")), ("scenario2", ("default", "pid")),
+        ("scenario1.v2", ("default", "hand-tuned")), ("scenario2.v2", ("default", "hand-tuned")),
+        ("scenario1.v1", ("default",)), ("scenario2.v1", ("default",)),
+        ("scenario3", ("default",)), ("scenario3-hardover", ("default",)))
+"""What is flown: (scenario, run labels); the latest versions' default runs give the figures."""
 
 
 def main() -> None:
@@ -68,19 +76,18 @@ def main() -> None:
     if args.runs.exists():
         shutil.rmtree(args.runs)
     rows = []
-    for name in ("scenario1", "scenario2", "scenario1.v1", "scenario2.v1", "scenario3",
-                 "scenario3-hardover"):
-        paper = name.endswith(".v1")
-        for label, ctl, params in CONTROLLERS[:1] if paper or name.startswith("scenario3") \
-                else CONTROLLERS:
+    for name, labels in RUNS:
+        latest = "." not in name
+        for label in labels:
+            ctl, params = CONTROLLERS[label]
             res = run_scenario(name, out=args.runs / f"{name}-{label}", controller=ctl,
                                params=params)
             rows.append(summarize(res.run_dir))
-            if params is None and ctl == "fuzzy" and not paper:  # the default controller
+            if label == "default" and latest:
                 for png in sorted((res.run_dir / "figures").glob("*.png")):
                     shutil.copy(png, HERE / "figures" / f"{name}_{png.name}")
                 print(f"### {name} (fuzzy allocator, default)\n\n{agent_table(res.metrics)}\n")
-    print("### tuned (default) vs hand-tuned vs PID baseline (`coland compare`)\n")
+    print("### default vs hand-tuned vs PID baseline (`coland compare`)\n")
     print(format_table(rows, markdown=True))
     if args.optimization is not None:
         shutil.copy(args.optimization / "pareto.png", HERE / "figures" / "pareto.png")

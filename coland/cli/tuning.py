@@ -23,7 +23,7 @@ _TABLE3 = {"pop": 60, "gens": 1000, "eta_c": 15.0, "eta_m": 15.0, "pm": 0.10, "p
 
 
 _PRESETS = ("paper", "issue13")  # tuning.problem_spec.PRESETS (imported lazily)
-_DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks they agree)
+_DEFAULT_PRESET = "issue13"  # tuning.problem_spec.DEFAULT_PRESET (a test checks they agree)
 
 
 @click.command("optimize")
@@ -34,17 +34,19 @@ _DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks t
                    "name).")
 @click.option("--problem", "preset", type=click.Choice(_PRESETS), default=_DEFAULT_PRESET,
               show_default=True,
-              help="What is optimised: 'paper' (the ten fuzzy variables, F = J1, J2, Table 2: "
-                   "what the shipped vector was tuned on) or 'issue13' (both scenarios, robust "
-                   "samples, whole-flight tracking bound, extended vector). The options below "
-                   "change one part of it.")
+              help="What is optimised: 'issue13' (both v2 scenarios, F = J1, J2, Table 2, "
+                   "whole-flight tracking bound, the extended vector, starting from the shipped "
+                   "vectors: what the default vector tuned2 was tuned on) or 'paper' (the ten "
+                   "fuzzy variables on scenario1.v1, random start: what tuned was tuned on). "
+                   "The options below change one part of it.")
 @click.option("--decision", type=click.Choice(("paper", "extended")), default=None,
               show_default="the --problem's",
               help="Decision vector: the ten fuzzy variables, or with k_q_s, k_h_degpm and "
                    "gamma_lead_s.")
 @click.option("--robust", type=click.Choice(("none", "issue13")), default=None,
               show_default="the --problem's",
-              help="Robust samples flown with each scenario (turbulence samples and a fault).")
+              help="Robust samples flown with each scenario (issue13: two turbulence samples "
+                   "of each scenario and an elevator fault, scored with the nominal flight).")
 @click.option("--score", type=click.Choice(("mean", "p95")), default=None,
               show_default="the --problem's (mean)",
               help="How a scenario's flights (nominal + samples) combine into J and ISE_h.")
@@ -55,7 +57,8 @@ _DEFAULT_PRESET = "paper"  # tuning.problem_spec.DEFAULT_PRESET (a test checks t
               show_default="the --problem's",
               help="Bound each scenario's whole-flight peak |hdot - hdot_ref| at the hand-tuned "
                    "vector's (+1 %, the acceptance gate's measure).")
-@click.option("--initial", "initial", multiple=True, type=click.Choice(("tuned", "hand-tuned")),
+@click.option("--initial", "initial", multiple=True,
+              type=click.Choice(("tuned2", "tuned", "hand-tuned")),
               show_default="the --problem's: none (paper), tuned and hand-tuned (issue13)",
               help="A shipped vector to put into the first population (repeatable; the rest "
                    "is uniform random).")
@@ -108,13 +111,16 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
                  score: str | None = None, tracking: bool | None = None,
                  initial: tuple[str, ...] = (), random_start: bool = False,
                  lag_bound: bool | None = None) -> None:
-    """Tune the 10 fuzzy parameters with NSGA-II: minimise J1, J2 under Table 2's constraints.
+    """Tune the fuzzy allocator with NSGA-II: minimise J1, J2 under Table 2's constraints.
 
-    --problem issue13 also bounds whole-flight tracking at the hand-tuned vector's level, flies
-    robust samples (turbulence, a fault) with each scenario and tunes three more gains
-    (coland.tuning.problem_spec); the hand-tuned vector is flown first to measure the bound,
-    and optimize.json records the problem (a resume keeps it). history.csv then also has the
-    hypervolume of the front per generation (column hv).
+    The default problem (--problem issue13) is what the default vector tuned2 was tuned on:
+    both v2 scenarios; the ten fuzzy variables plus the damper, guidance gain, path lead and
+    the moment allocation's T_ref; whole-flight tracking (ISE of h and peak |hdot - hdot_ref|)
+    bounded at the hand-tuned vector's level (the hand-tuned vector is flown first to measure
+    the bounds); a first population that holds the shipped vectors tuned and hand-tuned
+    (--initial). --problem paper is the paper's problem (scenario1.v1, the ten variables, a
+    random start: what tuned was tuned on). optimize.json records the problem (a resume keeps
+    it); history.csv also has the hypervolume of the front per generation (hv).
 
     Writes optimize.json, history.csv (one row per evaluation, appended every generation),
     checkpoint.npz (the optimiser's state as data, every generation) and, at the end,
@@ -127,11 +133,12 @@ def optimize_cmd(scenarios: tuple[str, ...], pop: int, gens: int, seed: int, eta
     the same on every backend. A worker process that dies is survived: its evaluation is
     retried once, then infeasible ("worker died (twice)").
 
-    Cost: a paper-scale run (60 × 1000 = 60 000 evaluations of scenario1) takes about 11 h
-    with 2 workers on a 2-core machine: 1.05 s per evaluation, speedup 1.60 (measured by
-    `python bench/bench_tuning.py --pop 16` on the 2-core development machine, the fastest of
-    four runs while it was shared; earlier, alone: 0.80 s, 6.95 h); both scenarios: 2.29 s per
-    evaluation, about 24 h. The time grows as --pop × --gens.
+    Cost: an issue13 evaluation flies both scenarios in 2.2 s of one core (tuned2's run, 2 400
+    evaluations: its history.csv wall_s); a paper-scale run (60 × 1000 = 60 000
+    evaluations of scenario1) takes about 11 h with 2 workers on a 2-core machine: 1.05 s per
+    evaluation, speedup 1.60 (measured by `python bench/bench_tuning.py --pop 16` on the 2-core
+    development machine, the fastest of four runs while it was shared); both scenarios: 2.29 s
+    per evaluation, about 24 h. The time grows as --pop × --gens.
     """
     from coland.records.rundir import default_run_dir
     from coland.tuning.optimize import OptimizeError, Settings, optimize, resume
@@ -414,6 +421,7 @@ def _decide(run: Any, method: str, weights: tuple[float, float], gate: bool) -> 
     check, ref = gated_check(gate_scenarios(), len(x_columns(run.history)))
     decision = choose(run, method=method, weights=weights, check=check)
     decision.gate = ref
+    decision.chosen_gate = check.passed.get(decision.eval)
     return decision
 
 

@@ -68,7 +68,9 @@ class CoordinationConfig:
     touchdown_sink_mps: float = ranged(0.3, 0.0, 10.0, lo_open=True,
                                        doc="sink the flare aims for at touchdown [m/s]")
     gear_height_m: float = ranged(0.32, 0.0, 10.0, doc="CG height above the wheels [m]")
-    gamma_lead_s: float = ranged(1.0, 0.0, 10.0, doc="path-reference lead τ [s]")
+    # tuned2's path lead (controllers/fuzzy/config.py); versions before 3 pin 1.0
+    gamma_lead_s: float = ranged(1.0114311863445065, 0.0, 10.0,
+                                 doc="path-reference lead τ [s]")
     max_jerk_mps3: float | None = ranged(
         None, 0.0, 1000.0,
         doc="reference vertical jerk bound J: the reference's acceleration slews at most J·dt "

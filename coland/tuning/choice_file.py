@@ -109,6 +109,8 @@ def _problem_provenance(run: OptimisationRun, decision: Decision) -> dict[str, A
                                                     strict=True)}
     if decision.gate is not None:
         out["hand_tuned_gate"] = decision.gate
+        if decision.chosen_gate is not None:
+            out["gate"] = decision.chosen_gate
         out["rule"] = ("lowest J1+J2 (in the method's order) whose flights land without "
                        "oscillation near the ground and pass the no-regression gate against "
                        "the hand-tuned vector (coland.tuning.gate)")

@@ -125,6 +125,7 @@ class Decision:
     fallback: str | None = None
     notes: list[str] = field(default_factory=list)
     gate: dict[str, Any] | None = None
+    chosen_gate: dict[str, Any] | None = None
 
     @property
     def x(self) -> np.ndarray:

@@ -125,9 +125,11 @@ def gated_check(scenarios: Sequence[Scenario], n_var: int,
                 criteria: OscillationCriteria = DEFAULT_CRITERIA
                 ) -> tuple[Callable[..., CandidateCheck], dict[str, Any]]:
     """A flight check for :func:`.decision.choose` that also applies the gate, and the
-    hand-tuned vector's gate values it compares with (flown here, once)."""
+    hand-tuned vector's gate values it compares with (flown here, once). The gate values of
+    each candidate that passed are kept in ``check.passed`` (by eval)."""
     ref = gates(hand_tuned_x(n_var, scenarios[0]), scenarios, None, criteria)
     names = [sc.name for sc in scenarios]
+    passed: dict[int, dict[str, Any]] = {}
 
     def check(x: np.ndarray, run_scenarios: Sequence[Scenario], eval_index: int,
               crit: OscillationCriteria) -> CandidateCheck:
@@ -144,8 +146,10 @@ def gated_check(scenarios: Sequence[Scenario], n_var: int,
             return CandidateCheck(eval=ck.eval, agents=ck.agents, landed=ck.landed,
                                   oscillates=ck.oscillates, J1=ck.J1, J2=ck.J2,
                                   error="gate: " + "; ".join(bad))
+        passed[int(eval_index)] = finite_gate(g)
         return ck
 
+    check.passed = passed  # type: ignore[attr-defined]
     return check, ref
 
 

@@ -48,18 +48,19 @@ Choices (and why):
   land at least as often as the hand-tuned vector lands them: ``G_robust = landed_ref −
   landed`` (count of samples whose every agent landed; the campaigns' success).
 * **Decision subsets** (:data:`DECISION_SETS`): ``paper`` = the ten of spec.VARIABLES;
-  ``extended`` adds the pitch-rate damper ``controller.fuzzy.k_q_s`` [0, 2] s (shipped 0.5;
-  0 = no damper, 4 × shipped as the top: our choice, not measured), guidance
-  ``controller.fuzzy.k_h_degpm`` [0.1, 1.0] (shipped 0.3; below 0.1 the altitude loop's time
+  ``extended`` adds the pitch-rate damper ``controller.fuzzy.k_q_s`` [0, 2] s (0.5 with
+  tuned; 0 = no damper, 4 × that as the top: our choice, not measured), guidance
+  ``controller.fuzzy.k_h_degpm`` [0.1, 1.0] (0.3 with tuned; below 0.1 the altitude loop's time
   constant exceeds 10 s, Table 2's settling window ``requirements.SETTLE_S``; above 1.0 our
-  choice) and the path lead ``coordination.gamma_lead_s`` [0, 3] s (shipped 1.0; the schema
-  allows [0, 10]; 3 × shipped is our choice) and the moment allocation's reference thrust
-  ``controller.fuzzy.tvc_ref_thrust_n`` [40, 320] N (shipped 120; the nozzle's moment per
+  choice) and the path lead ``coordination.gamma_lead_s`` [0, 3] s (1.0 with tuned; the schema
+  allows [0, 10]; 3 × that is our choice) and the moment allocation's reference thrust
+  ``controller.fuzzy.tvc_ref_thrust_n`` [40, 320] N (120 with tuned; the nozzle's moment per
   unit FIS output is l·T_ref, so T_ref sets how much of the pitch moment the nozzle is asked
-  for: measured on scenario1.v2 with the shipped vector, J1 + J2 = 17.7 / 15.3 / 14.0 / 15.1 /
+  for: measured on scenario1.v2 with tuned, J1 + J2 = 17.7 / 15.3 / 14.0 / 15.1 /
   17.1 deg²·s at 80 / 120 / 200 / 260 / 320 N; below 40 N the nozzle is nearly idle, 2 × the
   maximum thrust is the top; it needs ``allocation = "moment"``). They are applied to every
   scenario of the set as overrides of those fields, validated by the scenario schema.
+  ``tuned2``'s values (0.241 s, 0.852 deg/m, 1.011 s, 112.9 N) are the schema's defaults.
   Per-side spans were not added (the FIS span variables are shared by both sides in spec;
   splitting them means a controller change).
 
@@ -130,12 +131,14 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"scenarios": ("scenario1.v1",), "decision": "paper", "robust": "none",
               "score": "mean", "tracking": False, "lag_bound": False, "initial": ()},
     "issue13": {"scenarios": ("scenario1.v2", "scenario2.v2"), "decision": "extended",
-                "robust": "issue13", "score": "mean", "tracking": True, "lag_bound": True,
+                "robust": "none", "score": "mean", "tracking": True, "lag_bound": True,
                 "initial": ("tuned", "hand-tuned")},
 }
-"""Named problems of ``coland optimize --problem``: ``paper`` is what the shipped tuned vector
-(``controllers/fuzzy/tuned.json``, optimised before issue 13) was tuned on; ``issue13`` is
-issue 13's problem (both scenarios, the robust set, the tracking bound, the extended vector).
+"""Named problems of ``coland optimize --problem``: ``paper`` is what the shipped vector
+``tuned`` (``controllers/fuzzy/params/tuned.json``, optimised before issue 13) was tuned on;
+``issue13`` is what the default vector ``tuned2`` (``params/tuned2.json``) was tuned on: both
+scenarios, the tracking bounds, the extended vector, no robust samples (``--robust issue13``
+adds them; :data:`DEFAULT_PRESET` says why they are off).
 The scenarios and samples are pinned to versions: ``paper`` to scenario1.v1 (the configuration
 the shipped ``tuned`` vector was tuned on), ``issue13`` to the v2 files (the moment allocation
 and speed brake with the scenario schema's default gains, where the hand-tuned reference is
@@ -147,9 +150,16 @@ run starts from what is known to fly, so its front can only improve on it (measu
 random start, none of 48 evaluations of the issue-13 problem reached the hand-tuned vector's F).
 The paper's problem keeps a random start (Table 3)."""
 
-DEFAULT_PRESET = "paper"
-"""``coland optimize``'s default problem: the one the shipped default vector was tuned on
-(flip to ``"issue13"`` in the commit that ships a vector tuned on it)."""
+DEFAULT_PRESET = "issue13"
+"""``coland optimize``'s default problem: the one the shipped default vector (``tuned2``) was
+tuned on. ``issue13`` flies no robust samples by default (``--robust issue13`` adds them):
+measured on 5 generations × 24 of the robust problem (mean score), its best point was the
+vector ``tuned`` itself (F = 79.5 against the hand-tuned 84.3), while a point at 0.85 of the
+hand-tuned vector's nominal J1 + J2 on both scenarios (``tuned`` with T_ref 200 N and k_q
+0.35 s) scores 91.7 there: on the robust mean the turbulence samples outweigh the nominal
+flight 4 : 1, so it does not optimise the goal's nominal effort, and an evaluation costs 7
+flights (12.5 s) instead of 2 (2.2 s). The samples' landings are checked afterwards, by
+campaigns (README, Tuning)."""
 
 LAG_SLACK = 1.01
 """Slack of the peak-ḣ-lag bound: the gate's (``gate.SLACK``; a test checks they agree)."""
@@ -323,8 +333,9 @@ def hand_tuned_x(sp: ProblemSpec, scenario: Scenario) -> np.ndarray:
 
 
 def initial_x(sp: ProblemSpec, scenario: Scenario, names: Sequence[str]) -> np.ndarray:
-    """The shipped vectors ``names`` in ``sp``'s x order, one row each (extras: ``scenario``'s
-    own values, as for :func:`hand_tuned_x`).
+    """The shipped vectors ``names`` in ``sp``'s x order, one row each (extras: the gains the
+    vector was tuned with, :func:`spec.shipped_scenario_fields`, else ``scenario``'s own
+    values, as for :func:`hand_tuned_x`).
 
     Raises:
         ProblemError: an unknown name, a repeated one, or a row outside the decision bounds.
@@ -338,6 +349,9 @@ def initial_x(sp: ProblemSpec, scenario: Scenario, names: Sequence[str]) -> np.n
             raise ProblemError(f"initial: {name!r} given twice")
         x = hand_tuned_x(sp, scenario)
         x[:len(spec.NAMES)] = spec.shipped_vector(name)
+        own = spec.shipped_scenario_fields(name)
+        for k, v in enumerate(sp.extras):
+            x[len(spec.NAMES) + k] = own.get(".".join(v.path), x[len(spec.NAMES) + k])
         bad = [n for n, v, lo, hi in zip(sp.names, x, sp.lower, sp.upper, strict=True)
                if not lo <= v <= hi]
         if bad:

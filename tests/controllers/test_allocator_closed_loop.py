@@ -49,7 +49,7 @@ def exact_run(tmp_path_factory, shipped_flights):
 def _logged(run: RunResult):
     """Per FIS: its definition, its sampled sets and the CSV's inputs and output."""
     df = read_telemetry(run.run_dir / "telemetry.csv")
-    blocks = spec.split(spec.DEFAULT[None, :])
+    blocks = spec.split(np.array([params_vector(run.scenario.controller.fuzzy.params)]))
     for fis, cols in ((spec.TVC, ("fis_tvc_in1", "fis_tvc_in2", "fis_tvc_out_deg")),
                       (spec.ELEVATOR, ("fis_ele_in1", "fis_ele_in2", "fis_ele_out_deg"))):
         yield (fis, blocks, spec.sample(fis, blocks[fis.name]), df[cols[0]].to_numpy(),

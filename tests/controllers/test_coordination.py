@@ -101,7 +101,8 @@ def _join_lag(sc) -> tuple[float, float]:
 
 
 def test_path_lead_shortens_the_lag_behind_a_manoeuvring_reference():
-    sc = load_scenario("scenario1")
+    # scenario1.v2: guidance k_h 0.3 deg/m (tuned2's 0.85 halves the unled lag: 0.53 m/s)
+    sc = load_scenario("scenario1.v2")
     lead = sc.coordination.gamma_lead_s
     assert lead > 0.0, "the shipped scenario leads its path reference"
     no_lead = sc.replace(coordination=dataclasses.replace(sc.coordination, gamma_lead_s=0.0))

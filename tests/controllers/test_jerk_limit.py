@@ -32,6 +32,7 @@ from coland.harness.scenario import ScenarioError, load_scenario
 
 DT = 0.025
 V = 46.0
+LEAD = 1.0  # path lead τ [s], given (the schema's default is tuned2's 1.011 s)
 H0 = (560.0, 460.0, 510.0)
 OBSTACLE = (10333.0, 50.0, 20.0, 10.0)
 
@@ -50,7 +51,8 @@ def fly(jerk: float, mode: str = "consensus", obstacle=None, seconds: float = 80
     harness no longer reads it) and counts as on the ground for ``until_ground``."""
     n = len(H0)
     ids = [f"A{i + 1}" for i in range(n)]
-    c = Coordinator(CoordinationConfig(mode=mode, max_jerk_mps3=jerk, feedback=feedback),
+    c = Coordinator(CoordinationConfig(mode=mode, max_jerk_mps3=jerk, feedback=feedback,
+                                       gamma_lead_s=LEAD),
                     GlideConfig(), ids, [0.0] * n, DT, obstacle)
     X = np.zeros((n, len(sig.STATE)))
     X[:, sig.H] = H0

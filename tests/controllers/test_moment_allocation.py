@@ -188,15 +188,26 @@ def test_a_bad_allocation_is_one_line(tmp_path):
 def _stuck_flight(allocation: str):
     from coland import simulate
 
-    sc = load_scenario("scenario1")
+    # scenario1.v2: tuned and its gains (with tuned2's stiffer guidance, k_h 0.85 deg/m, and
+    # lighter damper the angle allocation lands this one too: measured)
+    sc = load_scenario("scenario1.v2")
     ctl = sc.controller
     sc = sc.replace(agents=(AgentIC(id="A1", altitude_m=510.0),),
                     coordination=CoordinationConfig(mode="none"),
                     faults=(FaultConfig(agent="A1", actuator="elevator", kind="stuck",
                                         below_height_m=300.0),),
                     controller=dataclasses.replace(
-                        ctl, fuzzy=dataclasses.replace(ctl.fuzzy, allocation=allocation)))
+                        ctl, fuzzy=dataclasses.replace(ctl.fuzzy, **_allocation(allocation))))
     return simulate(sc)
+
+
+def _allocation(allocation: str) -> dict:
+    """The fuzzy fields of ``allocation``: angle drops the moment allocation's T_ref (v2 pins
+    120 N, which angle allocation would ignore: refused)."""
+    from coland.controllers.fuzzy.moment import TVC_REF_THRUST_N
+
+    return {"allocation": allocation} if allocation == "moment" else \
+        {"allocation": "angle", "tvc_ref_thrust_n": TVC_REF_THRUST_N}
 
 
 def test_an_elevator_stuck_at_trim_lands_on_the_nozzle_with_moment_allocation():
@@ -272,7 +283,7 @@ def _braked(sc, allocation: str):
     """``sc`` with the managed speed brake and the given allocation (T_ref 80 N for moment:
     the glide thrust with the brake out)."""
     c = sc.controller
-    fz = ({"allocation": "angle"} if allocation == "angle" else
+    fz = (_allocation("angle") if allocation == "angle" else
           {"allocation": "moment", "tvc_ref_thrust_n": 80.0})
     return sc.replace(controller=dataclasses.replace(
         c, fuzzy=dataclasses.replace(c.fuzzy, **fz),
@@ -304,7 +315,7 @@ def test_the_stuck_agent_lands_with_the_fleet():
     integrated through the flare), the verdict passes; with angle allocation A2 does not land."""
     from coland import simulate
 
-    sc = load_scenario("scenario1").replace(
+    sc = load_scenario("scenario1.v2").replace(  # tuned and its gains, as _stuck_flight
         faults=(FaultConfig(agent="A2", actuator="elevator", kind="stuck",
                             below_height_m=300.0),))
     m = simulate(_braked(sc, "moment")).metrics

@@ -175,10 +175,36 @@ def test_load_accepts_integers_and_missing_provenance(tmp_path: Path):
     assert prov == {}, "absent provenance reads as an empty dict"
 
 
-def test_the_default_controller_is_the_shipped_tuned_file_with_its_provenance():
+def test_the_default_controller_is_tuned2_with_its_gains_and_provenance():
+    x, prov = load_params("tuned2")
+    assert x.tobytes() == spec.DEFAULT.tobytes(), "the default controller is tuned2"
+    assert not np.array_equal(x, spec.TUNED) and not np.array_equal(x, spec.HAND_TUNED)
+    # the gains it was tuned with are the scenario schema's defaults, exactly
+    from coland.harness.scenario import scenario_from_dict
+
+    d = scenario_from_dict({"name": "t", "agents": [{"id": "A1", "altitude_m": 500.0}]}) \
+        .to_dict()
+    fields = prov["scenario_fields"]
+    assert fields == spec.shipped_scenario_fields("tuned2") and len(fields) == 4
+    for path, value in fields.items():
+        node = d
+        for key in path.split("."):
+            node = node[key]
+        assert node == value, f"schema default of {path}"
+    # its problem and its choice are recorded: the command names the scenario versions
+    assert "--scenario scenario1.v2 --scenario scenario2.v2" in prov["optimize_command"]
+    assert "--lag-bound" in prov["optimize_command"] and "/" not in prov["optimisation_folder"]
+    g, ref = prov["gate"], prov["hand_tuned_gate"]
+    for sc in ("scenario1", "scenario2"):
+        assert g[f"{sc}_J"] < 0.87 * ref[f"{sc}_J"], f"{sc}: 13 % cheaper than hand-tuned"
+        assert g[f"{sc}_hdot_lag"] <= ref[f"{sc}_hdot_lag"], f"{sc}: and not lazier"
+        assert g[f"{sc}_landed"] and g[f"{sc}_viol"] <= ref[f"{sc}_viol"]
+
+
+def test_the_earlier_tuned_vector_keeps_its_provenance():
     x, prov = load_params("tuned")
-    assert x.tobytes() == spec.TUNED.tobytes() == spec.DEFAULT.tobytes(), \
-        "the default controller is the shipped tuned vector"
+    assert x.tobytes() == spec.TUNED.tobytes()
+    assert spec.shipped_scenario_fields("tuned") == {}, "tuned flew the scenario's gains"
     assert not np.array_equal(x, spec.HAND_TUNED), "it replaced the hand-tuned vector"
     hand, _ = load_params("hand-tuned")
     assert hand.tobytes() == spec.HAND_TUNED.tobytes()

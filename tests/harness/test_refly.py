@@ -66,10 +66,10 @@ def test_manifest_holds_every_field_of_every_component(first_run):
                 "coordination.max_jerk_mps3"}  # omitted: the feedback's default bound
     assert _paths(m["scenario"]) >= _fields(sc) - optional | {"obstacle.x_m"}, (
         "every field of every component is in the manifest, defaults included")
-    assert m["scenario_source"] == "scenario2.v2", "the shipped version it came from (latest)"
+    assert m["scenario_source"] == "scenario2.v3", "the shipped version it came from (latest)"
     p = m["params"]
-    assert p["name"] == "tuned" and p["sha256"] == spec.vector_sha256(spec.TUNED)
-    assert list(p["values"].values()) == spec.TUNED.tolist(), "the vector itself"
+    assert p["name"] == "tuned2" and p["sha256"] == spec.vector_sha256(spec.DEFAULT)
+    assert list(p["values"].values()) == spec.DEFAULT.tolist(), "the vector itself"
     assert len(m["aircraft"]["sha256"]) == 64 and m["aircraft"]["name"] == "aerosonde_tvc"
 
 

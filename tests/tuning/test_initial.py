@@ -14,6 +14,7 @@ from pymoo.core.problem import Problem
 from tuning_support import cli_entry
 
 from coland.controllers.fuzzy import spec
+from coland.harness.scenario import load_scenario
 from coland.tuning import history as hist
 from coland.tuning.algorithm import OptimizeError, SeededSampling, Settings, make_algorithm
 from coland.tuning.optimize import load_algorithm, optimize
@@ -43,6 +44,12 @@ def test_initial_x_takes_the_shipped_fuzzy_vectors_and_the_scenario_fields(low):
     fields = [low.controller.fuzzy.k_q_s, low.controller.fuzzy.k_h_degpm,
               low.coordination.gamma_lead_s, low.controller.fuzzy.tvc_ref_thrust_n]
     assert x[0, 10:].tolist() == fields == x[1, 10:].tolist()
+    # tuned2 comes with the gains it was tuned with, whatever the scenario's
+    v2 = load_scenario("scenario1.v2")
+    t2 = initial_x(sp, v2, ["tuned2", "tuned"])
+    own = spec.shipped_scenario_fields("tuned2")
+    assert t2[0, 10:].tolist() == [own[".".join(v.path)] for v in sp.extras]
+    assert t2[1, 10:].tolist() == [0.5, 0.3, 1.0, 120.0], "tuned: scenario1.v2's pinned gains"
     assert initial_x(PAPER, low, []).shape == (0, 10)
     with pytest.raises(ProblemError, match=r"initial: unknown vector 'best'"):
         initial_x(PAPER, low, ["best"])
@@ -113,7 +120,8 @@ def test_a_damaged_initial_record_refuses_the_resume_in_one_line(seeded, tmp_pat
 ])
 def test_cli_initial_mistakes_are_one_line_and_exit_2(extra, msg, short_file, tmp_path, capsys):
     out = tmp_path / "o"
-    code, _, err = cli_entry(["optimize", "--scenario", str(short_file), "--pop", "4", "--gens",
+    code, _, err = cli_entry(["optimize", "--problem", "paper",
+                              "--scenario", str(short_file), "--pop", "4", "--gens",
                               "1", "--out", str(out), "--no-progress", *extra], capsys)
     assert code == 2 and msg in err and not out.exists()
 

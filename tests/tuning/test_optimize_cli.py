@@ -20,7 +20,8 @@ def _entry(argv, capsys):
 
 def test_tiny_run_then_resume(short_file, tmp_path, capsys):
     out = tmp_path / "opt"
-    code, stdout, err = _entry(["optimize", "--scenario", str(short_file), "--pop", "4",
+    code, stdout, err = _entry(["optimize", "--problem", "paper",
+                                "--scenario", str(short_file), "--pop", "4",
                                 "--gens", "1", "--seed", "3", "--workers", "1", "--out",
                                 str(out), "--no-progress"], capsys)
     assert code == 0, err
@@ -107,7 +108,8 @@ def test_dask_local_run_equals_one_process(short_file, tmp_path, capsys):
     for name, extra in (("w1", ["--workers", "1"]), ("dask", ["--dask", "local", "--workers",
                                                                "2"])):
         out = tmp_path / name
-        code, _, err = _entry(["optimize", "--scenario", str(short_file), "--pop", "4",
+        code, _, err = _entry(["optimize", "--problem", "paper",
+                               "--scenario", str(short_file), "--pop", "4",
                                "--gens", "1", "--seed", "3", "--out", str(out),
                                "--no-progress", *extra], capsys)
         assert code == 0, err
@@ -154,7 +156,8 @@ def _interrupt_at_call(monkeypatch, n):
 
 def _straight(short_file, tmp_path, capsys, gens):
     ref = tmp_path / f"straight{gens}"
-    code, _, err = _entry(["optimize", "--scenario", str(short_file), "--pop", "4", "--gens",
+    code, _, err = _entry(["optimize", "--problem", "paper",
+                           "--scenario", str(short_file), "--pop", "4", "--gens",
                            str(gens), "--seed", "3", "--workers", "1", "--out", str(ref),
                            "--no-progress", "--telemetry", "none"], capsys)
     assert code == 0, err
@@ -172,7 +175,8 @@ def test_an_interrupt_prints_the_resume_command_and_it_loses_nothing(
     import pandas as pd
 
     out = tmp_path / "opt"
-    args = ["optimize", "--scenario", str(short_file), "--pop", "4", "--gens", "2", "--seed",
+    args = ["optimize", "--problem", "paper",
+            "--scenario", str(short_file), "--pop", "4", "--gens", "2", "--seed",
             "3", "--workers", "1", "--out", str(out), "--no-progress", "--telemetry", "none"]
     _interrupt_at_call(monkeypatch, at_call)
     code, _, err = _entry(args, capsys)
@@ -200,7 +204,8 @@ def test_an_interrupted_resume_continues_to_its_new_total(short_file, tmp_path, 
     import pandas as pd
 
     out = tmp_path / "opt"
-    code, _, err = _entry(["optimize", "--scenario", str(short_file), "--pop", "4", "--gens",
+    code, _, err = _entry(["optimize", "--problem", "paper",
+                           "--scenario", str(short_file), "--pop", "4", "--gens",
                            "1", "--seed", "3", "--workers", "1", "--out", str(out),
                            "--no-progress", "--telemetry", "none"], capsys)
     assert code == 0, err
@@ -228,7 +233,8 @@ def test_sigterm_stops_cleanly_and_the_resume_loses_nothing(short_file, tmp_path
     import pandas as pd
 
     out = tmp_path / "opt"
-    proc = subprocess.Popen([str(COLAND), "optimize", "--scenario", str(short_file), "--pop",
+    proc = subprocess.Popen([str(COLAND), "optimize", "--problem", "paper",
+                             "--scenario", str(short_file), "--pop",
                              "4", "--gens", "100", "--seed", "3", "--workers", "2", "--out",
                              str(out), "--no-progress", "--telemetry", "none"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -305,7 +311,8 @@ def test_help_shows_every_default_and_the_cost_of_a_paper_scale_run(tmp_path):
         assert "[default: " in b, b
     for shown in ("--pop INTEGER", "[default: 60]", "[default: 1000]", "[default: 15.0]",
                   "[default: 0.1]", "[default: 0.9]", "[default: pareto]"):
-        assert shown in res.stdout, shown
+        assert shown in " ".join(res.stdout.split()), shown  # rewrapped
     text = " ".join(res.stdout.split())
-    assert "[default: (the --problem's: scenario1.v1 (paper)" in text and "[default: paper]" in text
+    assert "[default: (the --problem's: scenario1.v1 (paper)" in text
+    assert "[default: issue13]" in text
     assert "60 × 1000" in text and "bench/bench_tuning.py" in text and "2-core" in text

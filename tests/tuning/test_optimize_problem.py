@@ -179,7 +179,7 @@ def test_the_lag_bound_measures_the_gates_peak_hdot_lag_against_the_hand_tuned(l
     assert (h.loc[h["feasible"], "G_lag"] <= 0).all()
     sp_rec = from_json_problem(state)
     lazy = x_hand.copy()
-    lazy[11] = 0.1  # k_h 0.1 deg/m: a third of the guidance gain, a lazier altitude loop
+    lazy[11] /= 3.0  # k_h: a third of the guidance gain, a lazier altitude loop
     ev = evaluate_spec(lazy, [low], sp_rec)
     assert ev.raw["hdot_lag"] != 1.0 and ev.G[-1] == pytest.approx(
         ev.raw["hdot_lag"] / LAG_SLACK - 1.0)

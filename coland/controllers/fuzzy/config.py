@@ -59,18 +59,25 @@ class FuzzyConfig:
     the allocator (δe += k_q q; the paper's FIS see no pitch rate). ``backend``: ``fast``
     (compiled, exact, default), ``surface`` (each FIS tabulated exactly and interpolated,
     within 0.01° of ``fast``: ``fuzzy/surface.py``) or ``skfuzzy`` (the reference, ~10⁴× slower).
-    ``params_name``: the shipped set the parameters were taken from (``tuned``, ``hand-tuned``)
+    ``params_name``: the shipped set the parameters were taken from (``tuned2``, ``tuned``,
+    ``hand-tuned``)
     or empty when given as values; ``params_sha256``: when not empty, the content hash the
     parameters must have (``spec.vector_sha256``). ``allocation``: ``angle`` (the paper's)
     or ``moment`` (the FIS outputs mean pitching moments, ``controllers/fuzzy/moment.py``, with
     its fields ``tvc_ref_thrust_n``, ``thrust_max_n``, ``tvc_min_ratio``).
     """
 
-    k_h_degpm: float = ranged(0.3, 0.0, 10.0, doc="altitude error → γ command [deg/m]")
+    # k_h_degpm, k_q_s, tvc_ref_thrust_n (moment.py) and coordination.gamma_lead_s are the
+    # gains the default vector tuned2 was tuned with (its file's provenance.scenario_fields,
+    # exactly; a test checks they agree). tuned and hand-tuned flew 0.3, 0.5, 120 and 1.0:
+    # the scenario files of versions before 3 pin those.
+    k_h_degpm: float = ranged(0.8518956796438568, 0.0, 10.0,
+                              doc="altitude error → γ command [deg/m]")
     gamma_cmd_limit_deg: float = ranged(4.0, 0.0, 30.0, lo_open=True,
                                         doc="bound of the γ command's correction [deg]")
     backend: str = choice("surface", BACKENDS, doc="fuzzy inference engine")
-    k_q_s: float = ranged(0.5, 0.0, 100.0, doc="pitch-rate damper under the allocator [s]")
+    k_q_s: float = ranged(0.24064789508823978, 0.0, 100.0,
+                          doc="pitch-rate damper under the allocator [s]")
     params: FuzzyParams = documented(  # type: ignore[valid-type]
         default_factory=default_params, doc="the 10 fuzzy-set parameters")
     params_name: str = documented(spec.DEFAULT_NAME,

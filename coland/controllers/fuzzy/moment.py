@@ -11,8 +11,9 @@ thrust and the nozzle loop gain follows the throttle. Here the FIS output means 
   jerk-limited reference, J1 + J2 over scenario1 / scenario2 is 15.96 / 67.84 deg²·s in angle
   allocation, 17.69 / 75.18 at T_ref = 80 N (the glide thrust with the brake: the same angle
   there), 15.25 / 64.98 at 120 N (nozzle share 32 → 27 → 37 %), every agent landed at 0.29–
-  0.30 m/s; 120 N is the recommended value (scenario3 then: spread 0.09 s stuck, 0.90 s
-  hard-over). A decision variable for the tuning;
+  0.30 m/s; 120 N was the recommended value with tuned (scenario3 then: spread 0.09 s stuck,
+  0.90 s hard-over). A decision variable for the tuning: the default, 112.9 N, is the one
+  the default vector tuned2 was tuned with (:data:`TVC_REF_THRUST_N`);
 * nozzle command δT = δT_trim + M_T / (l · T), small-angle (sin δ ≈ δ: 2.1 % at 20°), saturated
   at the nozzle span ±20° (:data:`SPAN_RAD`, the servo's stop). T = throttle · T_max: the
   electric engine has no spool (aircraft XML, §3: thrust = throttle · 160 N), so the thrust in
@@ -81,7 +82,9 @@ CLALPHA_PER_RAD = 3.45  # CL_α (aircraft XML aero/coef/CLalpha)
 THRUST_MAX_N = 160.0  # thrust at throttle 1 (aircraft README §3, electric engine, no spool)
 SPAN_RAD = math.radians(20.0)  # nozzle stops (aircraft XML: clipto ±0.349 rad)
 GLIDE_THRUST_N = 9.6  # 510 m glide trim thrust (aircraft README §3: 9.601 N)
-TVC_REF_THRUST_N = 120.0  # the default T_ref: the recommended gain measured in the module note
+# the default T_ref: tuned2's (config.py; 120 N, the best of three measured in the module note,
+# is what tuned flew with and versions before 3 pin)
+TVC_REF_THRUST_N = 112.94410759008318
 TRIM_TIME_S = 10.0  # elevator lost: time constant of the nozzle's moment trim (module note)
 TRIM_HOLD_M = 30.0  # elevator lost: below this height the moment trim is held (module note)
 _RHO0, _T0, _LAPSE, _EXP = 1.225, 288.15, 0.0065, 4.255876  # ISA troposphere, g0 M/(R L) − 1

@@ -111,6 +111,7 @@ UPPER = np.array([v.upper for v in VARIABLES])
 HAND_TUNED = np.array([v.hand_tuned for v in VARIABLES])
 
 TUNED_FILE = Path(__file__).resolve().parent / "params" / "tuned.json"
+TUNED2_FILE = TUNED_FILE.with_name("tuned2.json")
 """The shipped NSGA-II parameter file (``coland optimize`` + ``docs/accept_tuned.py``; its
 ``provenance`` holds the commands, budget, seed, date and code version that produced it)."""
 
@@ -139,11 +140,16 @@ def check_vector(x: np.ndarray) -> np.ndarray:
     return a
 
 
-SHIPPED = {"tuned": TUNED_FILE, "hand-tuned": None}
-"""The parameter vectors coland ships, by name: ``tuned`` (:data:`TUNED_FILE`, the default
-controller) and ``hand-tuned`` (:data:`HAND_TUNED`, the vector it replaced)."""
+SHIPPED = {"tuned2": TUNED2_FILE, "tuned": TUNED_FILE, "hand-tuned": None}
+"""The parameter vectors coland ships, by name: ``tuned2`` (:data:`TUNED2_FILE`, the default
+controller since scenario version 3: NSGA-II on both v2 scenarios with the whole-flight
+tracking bounds and the extended vector, whose four gains are the scenario schema's defaults;
+its provenance holds the command), ``tuned`` (:data:`TUNED_FILE`: the paper's problem on
+scenario1.v1, flown by versions 1 and 2 with the gains k_q 0.5 s, k_h 0.3 deg/m, lead 1.0 s,
+T_ref 120 N, which those files pin) and ``hand-tuned`` (:data:`HAND_TUNED`, the vector both
+were measured against, with the same gains as ``tuned``)."""
 
-DEFAULT_NAME = "tuned"
+DEFAULT_NAME = "tuned2"
 """The shipped vector a scenario flies when it names none (:data:`DEFAULT`)."""
 
 
@@ -167,6 +173,21 @@ def _shipped(name: str) -> np.ndarray:
     if sorted(values) != sorted(NAMES):
         raise RuntimeError(f"{path}: variables {sorted(values)} are not {sorted(NAMES)}")
     return check_vector(np.array([float(values[n]) for n in NAMES]))[0]
+
+
+def shipped_scenario_fields(name: str) -> dict[str, float]:
+    """The scenario fields a shipped vector was tuned with (its file's
+    ``provenance.scenario_fields``, keyed by dotted path: ``controller.fuzzy.k_q_s``); empty
+    for a vector tuned with the scenario's own (``tuned``, ``hand-tuned``)."""
+    if name not in SHIPPED:
+        raise ValueError(f"unknown shipped parameter set {name!r} (shipped: "
+                         f"{', '.join(SHIPPED)})")
+    path = SHIPPED[name]
+    if path is None:
+        return {}
+    doc = json.loads(path.read_text(encoding="utf-8"))
+    fields = doc.get("provenance", {}).get("scenario_fields", {})
+    return {str(k): float(v) for k, v in fields.items()}
 
 
 def vector_sha256(x: np.ndarray) -> str:
