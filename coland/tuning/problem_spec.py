@@ -60,7 +60,8 @@ Choices (and why):
   17.1 deg²·s at 80 / 120 / 200 / 260 / 320 N; below 40 N the nozzle is nearly idle, 2 × the
   maximum thrust is the top; it needs ``allocation = "moment"``). They are applied to every
   scenario of the set as overrides of those fields, validated by the scenario schema.
-  ``tuned2``'s values (0.241 s, 0.852 deg/m, 1.011 s, 112.9 N) are the schema's defaults.
+  ``tuned2``'s values are the schema's defaults: 0.852 deg/m, 1.011 s and 112.9 N as tuned, and
+  the damper at 0.5 s instead of its tuned 0.24 s (which lost α in turbulence: README, Tuning).
   Per-side spans were not added (the FIS span variables are shared by both sides in spec;
   splitting them means a controller change).
 

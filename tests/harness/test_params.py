@@ -199,6 +199,13 @@ def test_the_default_controller_is_tuned2_with_its_gains_and_provenance():
         assert g[f"{sc}_J"] < 0.87 * ref[f"{sc}_J"], f"{sc}: 13 % cheaper than hand-tuned"
         assert g[f"{sc}_hdot_lag"] <= ref[f"{sc}_hdot_lag"], f"{sc}: and not lazier"
         assert g[f"{sc}_landed"] and g[f"{sc}_viol"] <= ref[f"{sc}_viol"]
+    # what ships: the damper raised after campaigns, and that configuration's own gate values
+    adj = prov["adjusted"]
+    assert set(adj["fields"]) == {"controller.fuzzy.k_q_s"}
+    assert fields["controller.fuzzy.k_q_s"] == adj["fields"]["controller.fuzzy.k_q_s"]["shipped"]
+    for sc in ("scenario1", "scenario2"):
+        assert adj["gate"][f"{sc}_J"] < 0.92 * ref[f"{sc}_J"], f"{sc}: 8 % cheaper, shipped"
+        assert adj["gate"][f"{sc}_hdot_lag"] <= ref[f"{sc}_hdot_lag"], f"{sc}: not lazier"
 
 
 def test_the_earlier_tuned_vector_keeps_its_provenance():

@@ -68,15 +68,16 @@ class FuzzyConfig:
     """
 
     # k_h_degpm, k_q_s, tvc_ref_thrust_n (moment.py) and coordination.gamma_lead_s are the
-    # gains the default vector tuned2 was tuned with (its file's provenance.scenario_fields,
-    # exactly; a test checks they agree). tuned and hand-tuned flew 0.3, 0.5, 120 and 1.0:
-    # the scenario files of versions before 3 pin those.
+    # gains the default vector tuned2 flies (its file's provenance.scenario_fields, exactly; a
+    # test checks they agree): those it was tuned with, except the damper k_q_s, kept at 0.5 s
+    # (the optimiser's 0.24 s lost α in turbulence: the file's provenance.adjusted). tuned and
+    # hand-tuned flew k_h 0.3, k_q 0.5, T_ref 120 and lead 1.0: files before v3 pin those.
     k_h_degpm: float = ranged(0.8518956796438568, 0.0, 10.0,
                               doc="altitude error → γ command [deg/m]")
     gamma_cmd_limit_deg: float = ranged(4.0, 0.0, 30.0, lo_open=True,
                                         doc="bound of the γ command's correction [deg]")
     backend: str = choice("surface", BACKENDS, doc="fuzzy inference engine")
-    k_q_s: float = ranged(0.24064789508823978, 0.0, 100.0,
+    k_q_s: float = ranged(0.5, 0.0, 100.0,
                           doc="pitch-rate damper under the allocator [s]")
     params: FuzzyParams = documented(  # type: ignore[valid-type]
         default_factory=default_params, doc="the 10 fuzzy-set parameters")

@@ -143,11 +143,12 @@ def check_vector(x: np.ndarray) -> np.ndarray:
 SHIPPED = {"tuned2": TUNED2_FILE, "tuned": TUNED_FILE, "hand-tuned": None}
 """The parameter vectors coland ships, by name: ``tuned2`` (:data:`TUNED2_FILE`, the default
 controller since scenario version 3: NSGA-II on both v2 scenarios with the whole-flight
-tracking bounds and the extended vector, whose four gains are the scenario schema's defaults;
-its provenance holds the command), ``tuned`` (:data:`TUNED_FILE`: the paper's problem on
-scenario1.v1, flown by versions 1 and 2 with the gains k_q 0.5 s, k_h 0.3 deg/m, lead 1.0 s,
-T_ref 120 N, which those files pin) and ``hand-tuned`` (:data:`HAND_TUNED`, the vector both
-were measured against, with the same gains as ``tuned``)."""
+tracking bounds and the extended vector, whose four gains are the scenario schema's defaults,
+the damper raised to 0.5 s after campaigns; its provenance holds the commands), ``tuned``
+(:data:`TUNED_FILE`: the paper's problem on scenario1.v1, flown by versions 1 and 2 with the
+gains k_q 0.5 s, k_h 0.3 deg/m, lead 1.0 s, T_ref 120 N, which those files pin) and
+``hand-tuned`` (:data:`HAND_TUNED`, the vector both were measured against, with the same gains
+as ``tuned``)."""
 
 DEFAULT_NAME = "tuned2"
 """The shipped vector a scenario flies when it names none (:data:`DEFAULT`)."""
