@@ -47,9 +47,11 @@ _DEFAULT_PRESET = "issue13"  # tuning.problem_spec.DEFAULT_PRESET (a test checks
               show_default="the --problem's",
               help="Robust samples flown with each scenario (issue13: two turbulence samples "
                    "of each scenario and an elevator fault, scored with the nominal flight).")
-@click.option("--score", type=click.Choice(("mean", "p95")), default=None,
+@click.option("--score", type=click.Choice(("mean", "p95", "nominal")), default=None,
               show_default="the --problem's (mean)",
-              help="How a scenario's flights (nominal + samples) combine into J and ISE_h.")
+              help="How a scenario's flights (nominal + samples) combine into J and ISE_h: "
+                   "their mean or p95 of ratios to the hand-tuned vector's, or the nominal "
+                   "flight alone (the samples then count only as landings, G_robust).")
 @click.option("--tracking/--no-tracking", "tracking", default=None,
               show_default="the --problem's",
               help="Bound the whole-flight ISE of h - h_ref at the hand-tuned vector's level.")

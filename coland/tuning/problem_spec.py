@@ -38,15 +38,18 @@ Choices (and why):
   J_k and ISE_h is divided by the hand-tuned vector's on that flight (``reference.flights``,
   measured at the start), the group's ``mean`` (default: every sample counts; a p95 of 3–4
   values is nearly their max and makes the search chase one gust) or ``p95``
-  (``numpy.percentile``, linear) of these ratios is taken, times the group's nominal
-  hand-tuned value, and the groups are summed: F stays in deg²·s and equals the paper's sum
-  on the nominal flights when every ratio is 1. Normalising matters: measured with the
-  hand-tuned vector, a turbulence sample's J1 is ~9 × the nominal flight's (1909 against 212
-  deg²·s summed) and its ISE_h ~70 × (33 417 against 482 m²·s), so raw sums would tune the gust
-  response only. A spec without samples and with ``tracking`` off is the paper's problem.
-  Table 2 is judged on the nominal flights only (its limits are for still air); the samples must
-  land at least as often as the hand-tuned vector lands them: ``G_robust = landed_ref −
-  landed`` (count of samples whose every agent landed; the campaigns' success).
+  (``numpy.percentile``, linear) of these ratios is taken, times the group's nominal hand-tuned
+  value, and the groups are summed (``nominal``: the nominal flight's value alone, so F is the
+  nominal effort and the samples act only through ``G_robust``, as landings; the answer to the
+  mean's burying the nominal goal, measured below, and to a point that is cheap nominally but
+  lost in turbulence, as evaluation 1698 of opt13d was: README, Tuning): F stays in deg²·s and
+  equals the paper's sum on the nominal flights when every ratio is 1. Normalising matters:
+  measured with the hand-tuned vector, a turbulence sample's J1 is ~9 × the nominal flight's
+  (1909 against 212 deg²·s summed) and its ISE_h ~70 × (33 417 against 482 m²·s), so raw sums
+  would tune the gust response only. A spec without samples and with ``tracking`` off is the
+  paper's problem. Table 2 is judged on the nominal flights only (its limits are for still air);
+  the samples must land at least as often as the hand-tuned vector lands them: ``G_robust =
+  landed_ref − landed`` (count of samples whose every agent landed; the campaigns' success).
 * **Decision subsets** (:data:`DECISION_SETS`): ``paper`` = the ten of spec.VARIABLES;
   ``extended`` adds the pitch-rate damper ``controller.fuzzy.k_q_s`` [0, 2] s (0.5 with
   tuned; 0 = no damper, 4 × that as the top: our choice, not measured), guidance
@@ -113,7 +116,7 @@ EXTRA_VARIABLES: tuple[ExtraVariable, ...] = (
 DECISION_SETS: dict[str, tuple[ExtraVariable, ...]] = {"paper": (), "extended": EXTRA_VARIABLES}
 """Decision subsets: the ten fuzzy variables plus these scenario fields."""
 
-SCORES = ("mean", "p95")
+SCORES = ("mean", "p95", "nominal")
 
 # (base scenario, what to fly): ("sample", file, index) or ("fault", fault table)
 _FAULT_A3 = {"agent": "A3", "actuator": "elevator", "kind": "loss_of_effectiveness",

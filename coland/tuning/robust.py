@@ -3,8 +3,8 @@
 :func:`evaluate_spec` flies the nominal scenarios and the spec's robust samples with the fuzzy
 allocator on ``x[:10]`` and the extra decision variables written into every scenario, then:
 
-* F[k] = Σ over groups (one per nominal scenario) of the group's score (mean or p95) of the
-  flights' J_k; a group is its nominal flight and its samples;
+* F[k] = Σ over groups (one per nominal scenario) of the group's score (mean, p95 or nominal)
+  of the flights' J_k; a group is its nominal flight and its samples;
 * G = Table 2 on the nominal flights (:func:`coland.analysis.requirements.assess`), then
   ``G_tracking = ISE_h / bound − 1`` (tracking on), ``G_lag = raw_hdot_lag / LAG_SLACK − 1``
   (lag_bound on: the worst nominal scenario's peak |ḣ − ḣ_ref| over the hand-tuned vector's)
@@ -65,9 +65,11 @@ def hdot_lag(telemetry: pd.DataFrame) -> float:
 
 
 def score(values: Sequence[float], how: str) -> float:
-    """A group's score of its flights' values: mean, or the linear 95th percentile."""
+    """A group's score of its flights' values (the nominal flight first): mean, the linear 95th
+    percentile, or the nominal flight's value alone (``nominal``: the samples then count only in
+    ``G_robust``, as landings)."""
     a = np.asarray(values, dtype=float)
-    if len(a) == 1:
+    if len(a) == 1 or how == "nominal":
         return float(a[0])
     return float(np.mean(a) if how == "mean" else np.percentile(a, 95.0))
 

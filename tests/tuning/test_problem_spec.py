@@ -110,6 +110,10 @@ def test_group_scores_sum_over_groups_and_normalise_by_the_reference():
                                                 reference={"flights": rows.tolist()}))
     assert F95[0] == pytest.approx(10.0 * np.percentile([1, 2, 1], 95) + 30.0)
     assert score([3.0], "p95") == 3.0
+    # nominal: F is the nominal flights' alone, whatever the samples (they count as landings)
+    for reference in (None, {"flights": rows.tolist()}):
+        F, ise = combine(worse, groups, ProblemSpec(score="nominal", reference=reference))
+        assert F.tolist() == pytest.approx([40.0, 4.0]) and ise == pytest.approx(55.0)
 
 
 def test_ise_h_integrates_the_airborne_altitude_error_per_agent():
