@@ -158,37 +158,37 @@ def shipped_vector(name: str) -> np.ndarray:
     """The vector of a shipped parameter set (a copy). The package's own file is read here, at
     the first call, never at import: a defect in it is a packaging error, not a user's (user
     files go through :func:`coland.records.params.load_params`)."""
+    return _shipped(name).copy()
+
+
+def shipped_scenario_fields(name: str) -> dict[str, float]:
+    """The scenario fields a shipped vector flies (its file's ``provenance.scenario_fields``,
+    keyed by dotted path: ``controller.fuzzy.k_q_s``); empty for a vector that flies the
+    scenario's own (``tuned``, ``hand-tuned``)."""
+    fields = _shipped_doc(name).get("provenance", {}).get("scenario_fields", {})
+    return {str(k): float(v) for k, v in fields.items()}
+
+
+@functools.cache
+def _shipped_doc(name: str) -> dict:
+    """The parsed file of a shipped set (empty for one without a file: ``hand-tuned``)."""
     if name not in SHIPPED:
         raise ValueError(f"unknown shipped parameter set {name!r} (shipped: "
                          f"{', '.join(SHIPPED)})")
-    return _shipped(name).copy()
+    path = SHIPPED[name]
+    return {} if path is None else json.loads(path.read_text(encoding="utf-8"))
 
 
 @functools.cache
 def _shipped(name: str) -> np.ndarray:
-    path = SHIPPED[name]
-    if path is None:
+    doc = _shipped_doc(name)
+    if not doc:
         return HAND_TUNED.copy()
-    doc = json.loads(path.read_text(encoding="utf-8"))
     values = doc["variables"]
     if sorted(values) != sorted(NAMES):
-        raise RuntimeError(f"{path}: variables {sorted(values)} are not {sorted(NAMES)}")
+        raise RuntimeError(f"{SHIPPED[name]}: variables {sorted(values)} are not "
+                           f"{sorted(NAMES)}")
     return check_vector(np.array([float(values[n]) for n in NAMES]))[0]
-
-
-def shipped_scenario_fields(name: str) -> dict[str, float]:
-    """The scenario fields a shipped vector was tuned with (its file's
-    ``provenance.scenario_fields``, keyed by dotted path: ``controller.fuzzy.k_q_s``); empty
-    for a vector tuned with the scenario's own (``tuned``, ``hand-tuned``)."""
-    if name not in SHIPPED:
-        raise ValueError(f"unknown shipped parameter set {name!r} (shipped: "
-                         f"{', '.join(SHIPPED)})")
-    path = SHIPPED[name]
-    if path is None:
-        return {}
-    doc = json.loads(path.read_text(encoding="utf-8"))
-    fields = doc.get("provenance", {}).get("scenario_fields", {})
-    return {str(k): float(v) for k, v in fields.items()}
 
 
 def vector_sha256(x: np.ndarray) -> str:
