@@ -109,9 +109,14 @@ def test_without_moment_allocation_and_brake_the_jammed_agent_does_not_land(scen
     # the configuration before issue 13: angle allocation, no speed brake (measured: A3 floats
     # 0.7 m up and ends as missed_approach at 277 s, with or without the jerk bound; with the
     # managed brake but angle allocation, missed_approach at 257 s)
+    from coland.controllers.fuzzy.moment import TVC_REF_THRUST_N
+
     c = scenario.controller
+    # angle allocation ignores T_ref, which the file pins (120 N): back to the default, or the
+    # scenario is refused for a field it would ignore
     old = scenario.replace(controller=dataclasses.replace(
-        c, fuzzy=dataclasses.replace(c.fuzzy, allocation="angle"),
+        c, fuzzy=dataclasses.replace(c.fuzzy, allocation="angle",
+                                     tvc_ref_thrust_n=TVC_REF_THRUST_N),
         energy=dataclasses.replace(c.energy, mode="off")))
     m = simulate(old).metrics
     assert m["agents"]["A3"]["termination"] != "landed"
